@@ -1,0 +1,34 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Provably optimum force-closure grasps after Mirtich and Canny.
+
+The solver core (this package minus :mod:`grasp_planner_ros.node` and the bag tools) imports
+only numpy, scipy and trimesh.  The one public entry point is :func:`plan_grasp`.
+"""
+
+from .errors import (DegenerateShapeError, GraspPlanningError, InvalidParameterError,
+                     InvalidShapeError, ShapeLoadError)
+from .planner import plan_grasp
+from .result import GraspResult
+
+__all__ = [
+    'plan_grasp',
+    'GraspResult',
+    'GraspPlanningError',
+    'InvalidShapeError',
+    'DegenerateShapeError',
+    'InvalidParameterError',
+    'ShapeLoadError',
+]

@@ -1,0 +1,243 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The public entry point :func:`plan_grasp`: validate, centre, hull, solve, evaluate."""
+
+import math
+import time
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from . import planar
+from .errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
+from .quality import evaluate_grasp, q1_category_guaranteed
+from .result import frozen_array, GraspResult
+from .tolerances import REL_DEGENERATE, REL_PLANARITY
+from .validation import as_point_array, check_fingers, check_friction, check_norm
+
+__all__ = ['plan_grasp', 'mesh_vertices']
+
+
+def mesh_vertices(mesh):
+    """Return the vertices of a :class:`trimesh.Trimesh` as a validated (n, 3) array.
+
+    Raises
+    ------
+    InvalidShapeError
+        Empty mesh, non-finite vertices, or face indices out of range.
+
+    """
+    vertices = np.asarray(mesh.vertices)
+    if vertices.size == 0:
+        raise InvalidShapeError('mesh has no vertices')
+    vertices = as_point_array(vertices, dims=(3,), name='mesh vertices')
+    faces = np.asarray(mesh.faces)
+    if faces.size and (faces.min() < 0 or faces.max() >= vertices.shape[0]):
+        raise InvalidShapeError(
+            f'mesh face index out of range: {int(faces.max())} >= {vertices.shape[0]} vertices')
+    return vertices
+
+
+def _as_points(shape):
+    if hasattr(shape, 'vertices') and hasattr(shape, 'faces'):
+        return mesh_vertices(shape)
+    return as_point_array(shape, dims=(2, 3), name='shape')
+
+
+def plan_grasp(shape, fingers=3, friction=0.5, norm='l1'):
+    """Compute the optimum grasp of a shape under the paper's Criterion 1.
+
+    Parameters
+    ----------
+    shape : (n, 2) float array, (n, 3) float array, or trimesh.Trimesh
+        Polygon vertices (any order; non-convex shapes are grasped through their hull), a
+        point set, or a mesh (only its vertices matter).  Any units and frame; the result
+        is in the same units and frame.
+    fingers : int
+        2 (maximum chord, planar shapes only) or 3 (maximum circumscribing equilateral
+        triangle in 2-D, prism in 3-D).
+    friction : float
+        Coulomb friction coefficient mu >= 0 (dimensionless).
+    norm : str
+        Finger-force norm for Q1 and Q2: ``'l1'`` (sum of normal forces) or ``'linf'``
+        (largest normal force).
+
+    Returns
+    -------
+    GraspResult
+
+    Raises
+    ------
+    InvalidParameterError
+        fingers not 2 or 3, friction negative or not finite, unknown norm, or two fingers
+        asked of a solid.
+    InvalidShapeError
+        Wrong array shape, NaN or infinite coordinates, bad mesh faces.
+    DegenerateShapeError
+        Fewer than three distinct points, collinear points, a solid with fewer than four
+        non-coplanar points.
+
+    """
+    start = time.perf_counter()
+    fingers = check_fingers(fingers)
+    mu = check_friction(friction)
+    norm = check_norm(norm)
+    points = _as_points(shape)
+    dimension = points.shape[1]
+    # Centre first: huge offsets (1e9) would otherwise swamp the geometry in round-off.
+    centre = points.mean(axis=0)
+    local = points - centre
+    if dimension == 2:
+        contacts2, normals2, extra = _plan_planar(local, fingers, mu, norm)
+
+        def to_world(c2, n2, g2):
+            return c2 + centre, n2, g2 + centre
+
+        return _finish(2, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
+    return _plan_spatial(local, centre, fingers, mu, norm, start)
+
+
+def _plan_planar(local, fingers, mu, norm):
+    """Solve in 2-D on centred points; return contacts, normals and extra fields."""
+    hull = planar.convex_hull_2d(local)
+    if fingers == 2:
+        chord = planar.max_chord(hull)
+        contacts = hull[chord.indices]
+        direction = (contacts[1] - contacts[0]) / chord.length
+        normals = np.stack([direction, -direction])
+        return contacts, normals, {'hull_vertices': hull.shape[0]}
+    tri = planar.max_circumscribing_triangle(hull)
+    contacts = hull[tri.indices]
+    return contacts, -tri.directions, {'hull_vertices': hull.shape[0],
+                                        'outer_side': tri.outer_side}
+
+
+def _finish(dimension, fingers, mu, norm, contacts, normals, extra, start, to_world):
+    """Evaluate the grasp in its plane and build the result in the input's frame.
+
+    *contacts* and *normals* are (k, 2) in centred grip-plane coordinates; *to_world* maps
+    contacts, normals and the grip centre back to the input frame.
+    """
+    evaluation = evaluate_grasp(contacts, normals, mu, norm)
+    world_contacts, world_normals, world_grip = to_world(contacts, normals,
+                                                         evaluation.grip_center)
+    outer = extra.get('outer_side', evaluation.outer_side)
+    guaranteed = q1_category_guaranteed(fingers, mu, norm)
+    note = _theorem3_note(fingers, mu, norm, guaranteed)
+    return GraspResult(
+        dimension=dimension,
+        fingers=fingers,
+        friction=mu,
+        norm=norm,
+        contacts=frozen_array(world_contacts),
+        normals=frozen_array(world_normals),
+        grip_center=frozen_array(world_grip),
+        category=evaluation.category,
+        q1=float(evaluation.q1),
+        q2=float(evaluation.q2),
+        force_closure=bool(evaluation.force_closure),
+        hull_vertices=int(extra['hull_vertices']),
+        elapsed_ms=(time.perf_counter() - start) * 1e3,
+        chord_length=evaluation.chord_length if fingers == 2 else None,
+        outer_side=float(outer) if fingers == 3 else None,
+        inner_side=float(evaluation.inner_side) if fingers == 3 else None,
+        prism_axis=extra.get('prism_axis'),
+        upper_bound=extra.get('upper_bound'),
+        q1_category_guaranteed=guaranteed,
+        note=note,
+    )
+
+
+def _theorem3_note(fingers, mu, norm, guaranteed):
+    phi = math.degrees(math.atan(mu))
+    if norm == 'l1':
+        return 'L1 norm: the returned category maximises Q1 (sections 3 and 4)'
+    limit = 30.0 if fingers == 2 else 10.0
+    if guaranteed:
+        return (f'L-infinity norm, friction angle {phi:.1f} deg < {limit:.0f} deg: '
+                'Theorem 3 guarantees the returned category maximises Q1')
+    return (f'L-infinity norm, friction angle {phi:.1f} deg >= {limit:.0f} deg: '
+            'Theorem 3 does not guarantee the returned category maximises Q1')
+
+
+def _plane_basis(normal):
+    """Two unit vectors completing *normal* to a right-handed orthonormal frame."""
+    helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
+    e1 = np.cross(normal, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    return e1, e2
+
+
+def _plan_spatial(local, centre, fingers, mu, norm, start):
+    radius = float(np.sqrt(np.max(np.einsum('ij,ij->i', local, local))))
+    if radius == 0.0:
+        raise DegenerateShapeError('need at least 3 distinct points, got 1')
+    # Flat input (a polygon given in 3-D) is solved by the planar core in its own plane.
+    cov = local.T @ local
+    _, vecs = np.linalg.eigh(cov)
+    normal = vecs[:, 0]
+    thickness = float(np.max(np.abs(local @ normal)))
+    hull = None
+    if thickness > REL_PLANARITY * radius:
+        try:
+            qhull = ConvexHull(local)
+            if qhull.volume > REL_DEGENERATE * radius ** 3:
+                hull = local[qhull.vertices]
+        except QhullError:
+            hull = None
+    if hull is None:
+        return _plan_flat(local, centre, normal, fingers, mu, norm, start, radius)
+    if fingers == 2:
+        raise InvalidParameterError(
+            'two-finger grasps are planar: a solid needs fingers=3 (section 5)')
+    from .spatial import max_circumscribing_prism
+    prism = max_circumscribing_prism(hull)
+    axis = np.asarray(prism.axis, dtype=np.float64)
+    contacts3 = hull[np.asarray(prism.contact_indices)]
+    pushes3 = -np.asarray(prism.directions, dtype=np.float64)
+    e1, e2 = _plane_basis(axis)
+    basis = np.stack([e1, e2])                      # (2, 3): rows span the grip plane
+    height = float(np.mean(contacts3 @ axis))
+    contacts2 = contacts3 @ basis.T
+    normals2 = pushes3 @ basis.T
+    normals2 /= np.linalg.norm(normals2, axis=1, keepdims=True)
+
+    def to_world(c2, n2, g2):
+        return contacts3 + centre, pushes3, g2 @ basis + height * axis + centre
+
+    extra = {'hull_vertices': hull.shape[0], 'outer_side': prism.outer_side,
+             'prism_axis': frozen_array(axis), 'upper_bound': float(prism.upper_bound)}
+    return _finish(3, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
+
+
+def _plan_flat(local, centre, normal, fingers, mu, norm, start, radius):
+    """Plan a flat 3-D point set in its plane; report in 3-D with the plane normal."""
+    e1, e2 = _plane_basis(normal)
+    basis = np.stack([e1, e2])
+    offset = float(np.mean(local @ normal))
+    pts2 = local @ basis.T
+    if pts2.shape[0] < 3:
+        raise DegenerateShapeError(f'need at least 3 distinct points, got {pts2.shape[0]}')
+    contacts2, normals2, extra = _plan_planar(pts2, fingers, mu, norm)
+
+    def to_world(c2, n2, g2):
+        return (c2 @ basis + offset * normal + centre, n2 @ basis,
+                g2 @ basis + offset * normal + centre)
+
+    if fingers == 3:
+        extra['prism_axis'] = frozen_array(normal)
+        extra['upper_bound'] = extra['outer_side']
+    return _finish(3, fingers, mu, norm, contacts2, normals2, extra, start, to_world)

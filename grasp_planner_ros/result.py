@@ -1,0 +1,134 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The immutable result of planning or evaluating a grasp."""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+__all__ = ['GraspResult', 'frozen_array']
+
+
+def frozen_array(values, shape=None):
+    """Return a read-only float64 copy of *values*, optionally checked against *shape*."""
+    arr = np.array(values, dtype=np.float64, copy=True)
+    if shape is not None and arr.shape != shape:
+        raise AssertionError(f'internal: expected shape {shape}, got {arr.shape}')
+    arr.setflags(write=False)
+    return arr
+
+
+def _vec(arr):
+    return [float(x) for x in arr]
+
+
+@dataclass(frozen=True)
+class GraspResult:
+    """An optimum (or evaluated) grasp, in the input's own frame and units.
+
+    Attributes
+    ----------
+    dimension : int
+        2 for a planar shape, 3 for a solid.
+    fingers : int
+        Number of fingers, 2 or 3.
+    friction : float
+        Coulomb friction coefficient mu (dimensionless, >= 0).
+    norm : str
+        Finger-force norm, 'l1' or 'linf'.
+    contacts : (k, d) float array, input units, input frame
+        Contact points, one row per finger.
+    normals : (k, d) float array, unit
+        Direction each finger pushes: the inward normal at its contact.
+    grip_center : (d,) float array, input units
+        Center of grip (the paper's Definitions 4 and 5).
+    category : str
+        'colinear', 'parallel' or 'non-parallel' for two fingers,
+        'equilateral' or 'non-equilateral' for three.
+    chord_length : float or None
+        Distance between the two contacts (two fingers only), input units.
+    outer_side, inner_side : float or None
+        Sides s_o and s_i of the outer and inner triangles (three fingers only), input units.
+    q1 : float
+        Largest in-plane force through the grip center resisted with unit finger-force norm
+        (dimensionless, scale-free).
+    q2 : float
+        Smallest worst-case pure moment normal to the grip plane resisted with unit
+        finger-force norm (input units of length).
+    force_closure : bool
+        Whether the grasp resists every wrench of the planar problem (in the grip plane).
+    hull_vertices : int
+        Number of vertices of the convex hull of the input.
+    elapsed_ms : float
+        Planning time in milliseconds, loading excluded.
+    prism_axis : (3,) float array or None
+        Unit axis of the circumscribing prism, the grip-plane normal (3-D only).
+    upper_bound : float or None
+        A certified upper bound on the outer side over all grasps (3-D only).
+    q1_category_guaranteed : bool
+        Whether the paper guarantees that the returned category maximises Q1 for this norm
+        and friction angle (always under L1; Theorem 3 under L-infinity).
+    note : str
+        A short human note, for example on Theorem 3.
+
+    """
+
+    dimension: int
+    fingers: int
+    friction: float
+    norm: str
+    contacts: np.ndarray
+    normals: np.ndarray
+    grip_center: np.ndarray
+    category: str
+    q1: float
+    q2: float
+    force_closure: bool
+    hull_vertices: int
+    elapsed_ms: float
+    chord_length: Optional[float] = None
+    outer_side: Optional[float] = None
+    inner_side: Optional[float] = None
+    prism_axis: Optional[np.ndarray] = None
+    upper_bound: Optional[float] = None
+    q1_category_guaranteed: bool = True
+    note: str = ''
+
+    def to_dict(self):
+        """Return the CLI's JSON object: plain Python floats, lists and bools, no NaN."""
+        out = {
+            'dimension': int(self.dimension),
+            'fingers': int(self.fingers),
+            'friction': float(self.friction),
+            'norm': self.norm,
+            'contacts': [_vec(c) for c in self.contacts],
+            'normals': [_vec(n) for n in self.normals],
+            'grip_center': _vec(self.grip_center),
+            'category': self.category,
+        }
+        if self.fingers == 2:
+            out['chord_length'] = float(self.chord_length)
+        else:
+            out['outer_side'] = float(self.outer_side)
+            out['inner_side'] = float(self.inner_side)
+        out['q1'] = float(self.q1)
+        out['q2'] = float(self.q2)
+        out['force_closure'] = bool(self.force_closure)
+        out['hull_vertices'] = int(self.hull_vertices)
+        out['elapsed_ms'] = float(self.elapsed_ms)
+        if self.prism_axis is not None:
+            out['prism_axis'] = _vec(self.prism_axis)
+        return out

@@ -1,0 +1,77 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Numerical tolerances, all in one place.
+
+Every tolerance is *relative*: it is multiplied by a length scale of the input (the radius of
+the centred point set) or used on scale-free quantities (angles, ratios, cosines).  No other
+module may hold a literal tolerance.
+"""
+
+__all__ = [
+    'REL_DUPLICATE',
+    'REL_DEGENERATE',
+    'ANGLE_TOL',
+    'REL_CATEGORY',
+    'REL_FORCE_CLOSURE',
+    'REL_PLANARITY',
+    'REL_EXACT',
+    'REL_BOUND_ROUNDING',
+]
+
+#: Two points closer than this times the shape radius are the same point.
+REL_DUPLICATE = 1e-12
+
+#: Area (as a fraction of radius squared) or volume (of radius cubed) below which a shape
+#: is degenerate: collinear in 2-D, coplanar in 3-D.
+REL_DEGENERATE = 1e-10
+
+#: Angles (radians) closer than this are equal: parallel lines, 120 degree spacing.
+ANGLE_TOL = 1e-7
+
+#: Distances between lines of action, relative to the grasp size, below which the lines are
+#: taken as coincident (colinear two-finger grasps, concurrent three-finger grasps).
+REL_CATEGORY = 1e-7
+
+#: Margin, relative to the wrench scale, by which the origin must be inside the grasp wrench
+#: set for the grasp to count as force closure.
+REL_FORCE_CLOSURE = 1e-9
+
+#: Out-of-plane distance, relative to the shape radius, allowed for points said to be planar.
+REL_PLANARITY = 1e-6
+
+#: Relative agreement demanded of exact optima against the brute-force oracles.
+REL_EXACT = 1e-9
+
+#: Quality values (Q1 and the distance of the origin to the force polygon) below this, relative
+#: to the force scale, are reported as exactly zero (floating-point noise, not a real margin).
+REL_QUALITY_ZERO = 1e-12
+
+#: Optima of the Q2 linear program below this, relative to the moment scale of the grasp
+#: (positions normalised to unit size), are reported as exactly zero: the LP solver's own
+#: feasibility tolerance is about 1e-9.
+REL_LP_ZERO = 1e-9
+
+__all__ += ['REL_QUALITY_ZERO', 'REL_LP_ZERO']
+
+#: Out-of-plane (and off-line) distance allowed per unit of coordinate magnitude for points
+#: that arrive as float32 (``geometry_msgs/Point32``): 16 half-ulps of a float32, so that a
+#: planar polygon in a tilted plane is not rejected for its rounding alone.
+REL_FLOAT32 = 2.0 ** -20
+
+__all__ += ['REL_FLOAT32']
+
+#: Relative slack added to certified upper bounds (and to pruning tests) to absorb
+#: floating-point rounding in the closed-form Procrustes values and cap bounds.
+REL_BOUND_ROUNDING = 1e-12

@@ -1,0 +1,81 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Validation and coercion of public inputs; private helpers downstream assume valid data."""
+
+import math
+import numbers
+
+import numpy as np
+
+from .errors import InvalidParameterError, InvalidShapeError
+
+__all__ = ['NORMS', 'check_fingers', 'check_friction', 'check_norm', 'as_point_array']
+
+#: Finger-force norms understood by the planner.
+NORMS = ('l1', 'linf')
+
+
+def check_fingers(fingers):
+    """Return *fingers* as an int, or raise :class:`InvalidParameterError` unless 2 or 3."""
+    if isinstance(fingers, bool) or not isinstance(fingers, numbers.Integral):
+        raise InvalidParameterError(f'fingers must be the integer 2 or 3, got {fingers!r}')
+    if int(fingers) not in (2, 3):
+        raise InvalidParameterError(f'fingers must be 2 or 3, got {int(fingers)}')
+    return int(fingers)
+
+
+def check_friction(friction):
+    """Return mu as a float, or raise :class:`InvalidParameterError` unless finite and >= 0."""
+    if isinstance(friction, bool) or not isinstance(friction, numbers.Real):
+        raise InvalidParameterError(f'friction must be a number >= 0, got {friction!r}')
+    mu = float(friction)
+    if not math.isfinite(mu):
+        raise InvalidParameterError(f'friction must be finite, got {mu}')
+    if mu < 0.0:
+        raise InvalidParameterError(f'friction must be >= 0, got {mu}')
+    return mu
+
+
+def check_norm(norm):
+    """Return the norm name, or raise :class:`InvalidParameterError` unless 'l1' or 'linf'."""
+    if not isinstance(norm, str) or norm.lower() not in NORMS:
+        raise InvalidParameterError(f"norm must be one of 'l1', 'linf', got {norm!r}")
+    return norm.lower()
+
+
+def as_point_array(points, dims=(2, 3), name='points'):
+    """Coerce *points* to a C-contiguous (n, d) float64 array with d in *dims*, all finite.
+
+    Raises
+    ------
+    InvalidShapeError
+        If the array is not two-dimensional with a permitted column count, is empty, or holds
+        NaN or infinite values.
+
+    """
+    try:
+        arr = np.array(points, dtype=np.float64, copy=True)
+    except (TypeError, ValueError) as exc:
+        raise InvalidShapeError(f'{name} must be numeric, could not convert: {exc}') from None
+    if arr.ndim != 2 or arr.shape[1] not in dims:
+        want = ' or '.join(f'(n, {d})' for d in dims)
+        raise InvalidShapeError(f'{name} must be an array of shape {want}, got {arr.shape}')
+    if arr.shape[0] == 0:
+        raise InvalidShapeError(f'{name} is empty')
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        row = int(np.argwhere(bad)[0][0])
+        raise InvalidShapeError(f'{name} has a NaN or infinite coordinate (row {row})')
+    return np.ascontiguousarray(arr)
