@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Provably optimum force-closure grasps after Mirtich and Canny.
+"""
+Provably optimum force-closure grasps after Mirtich and Canny.
 
 The solver core (this package minus :mod:`grasp_planner_ros.node` and the bag tools) imports
 only numpy, scipy and trimesh.  The one public entry point is :func:`plan_grasp`.

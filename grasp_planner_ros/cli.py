@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Command line: ``grasp-planner plan INPUT ...`` (and the bag tools when installed).
+"""
+Command line: ``grasp-planner plan INPUT ...`` (and the bag tools when installed).
 
 Exit status: 0 on success, 2 on bad input or usage (one line on stderr, no traceback).
 """

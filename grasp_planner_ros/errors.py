@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Typed exceptions raised by the grasp planner.
+"""
+Typed exceptions raised by the grasp planner.
 
 Every error is a :class:`ValueError` subclass carrying a one-line message that names the
 problem, so a CLI can print it and exit with status 2 and a node can log it as one warning.

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Optimum planar grasps of convex polygons (Mirtich and Canny, sections 3.1 and 4.1).
+"""
+Optimum planar grasps of convex polygons (Mirtich and Canny, sections 3.1 and 4.1).
 
 Both solvers work on the support function h(u) = max_v v.u of the hull vertices.  With the
 hull's edge normal angles phi_j sorted, the support vertex is constant between consecutive
@@ -33,9 +34,10 @@ edge angles (the paper's linear-time merge of already cyclically sorted lists, d
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import QhullError
 
 from .errors import DegenerateShapeError
+from .hull import hull_vertices
 from .tolerances import REL_DEGENERATE
 
 __all__ = ['ChordSolution', 'TriangleSolution', 'convex_hull_2d', 'max_chord',
@@ -50,7 +52,8 @@ SIDE_PER_SUPPORT = 2.0 / np.sqrt(3.0)
 
 @dataclass(frozen=True)
 class ChordSolution:
-    """The maximum chord of a convex polygon.
+    """
+    The maximum chord of a convex polygon.
 
     Attributes
     ----------
@@ -67,7 +70,8 @@ class ChordSolution:
 
 @dataclass(frozen=True)
 class TriangleSolution:
-    """The largest circumscribing equilateral triangle of a convex polygon.
+    """
+    The largest circumscribing equilateral triangle of a convex polygon.
 
     Attributes
     ----------
@@ -90,7 +94,8 @@ class TriangleSolution:
 
 
 def convex_hull_2d(points):
-    """Return the counter-clockwise hull vertices of *points*.
+    """
+    Return the counter-clockwise hull vertices of *points*.
 
     Parameters
     ----------
@@ -113,16 +118,16 @@ def convex_hull_2d(points):
         raise DegenerateShapeError(
             f'need at least 3 distinct points, got {_distinct_count(points)}')
     try:
-        hull = ConvexHull(points)
+        vertices, area = hull_vertices(points, scale)
     except QhullError:
         count = _distinct_count(points)
         if count < 3:
             raise DegenerateShapeError(
                 f'need at least 3 distinct points, got {count}') from None
         raise DegenerateShapeError('all points are collinear (zero area)') from None
-    if hull.volume <= REL_DEGENERATE * scale * scale:
+    if area <= REL_DEGENERATE * scale * scale:
         raise DegenerateShapeError('all points are collinear (zero area)')
-    return points[hull.vertices]
+    return vertices
 
 
 def _distinct_count(points):
@@ -163,7 +168,8 @@ def _pieces(phi, period):
 
 
 def max_chord(hull):
-    """Return the maximum chord (diameter) of a convex polygon.
+    """
+    Return the maximum chord (diameter) of a convex polygon.
 
     Parameters
     ----------
@@ -188,7 +194,8 @@ def max_chord(hull):
 
 
 def max_circumscribing_triangle(hull):
-    """Return the largest circumscribing equilateral triangle of a convex polygon.
+    """
+    Return the largest circumscribing equilateral triangle of a convex polygon.
 
     Parameters
     ----------

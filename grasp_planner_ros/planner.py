@@ -31,7 +31,8 @@ __all__ = ['plan_grasp', 'mesh_vertices']
 
 
 def mesh_vertices(mesh):
-    """Return the vertices of a :class:`trimesh.Trimesh` as a validated (n, 3) array.
+    """
+    Return the vertices of a :class:`trimesh.Trimesh` as a validated (n, 3) array.
 
     Raises
     ------
@@ -57,7 +58,8 @@ def _as_points(shape):
 
 
 def plan_grasp(shape, fingers=3, friction=0.5, norm='l1'):
-    """Compute the optimum grasp of a shape under the paper's Criterion 1.
+    """
+    Compute the optimum grasp of a shape under the paper's Criterion 1.
 
     Parameters
     ----------
@@ -120,12 +122,13 @@ def _plan_planar(local, fingers, mu, norm):
         return contacts, normals, {'hull_vertices': hull.shape[0]}
     tri = planar.max_circumscribing_triangle(hull)
     contacts = hull[tri.indices]
-    return contacts, -tri.directions, {'hull_vertices': hull.shape[0],
-                                        'outer_side': tri.outer_side}
+    extra = {'hull_vertices': hull.shape[0], 'outer_side': tri.outer_side}
+    return contacts, -tri.directions, extra
 
 
 def _finish(dimension, fingers, mu, norm, contacts, normals, extra, start, to_world):
-    """Evaluate the grasp in its plane and build the result in the input's frame.
+    """
+    Evaluate the grasp in its plane and build the result in the input's frame.
 
     *contacts* and *normals* are (k, 2) in centred grip-plane coordinates; *to_world* maps
     contacts, normals and the grip centre back to the input frame.

@@ -22,7 +22,8 @@ __all__ = ['plot_grasp', 'outer_triangle']
 
 
 def outer_triangle(contacts, pushes):
-    """Vertices of the triangle bounded by the lines through each contact normal to its push.
+    """
+    Vertices of the triangle bounded by the lines through each contact normal to its push.
 
     Parameters
     ----------
@@ -69,7 +70,8 @@ def _cone_segments(contacts, pushes, mu, length):
 
 
 def plot_grasp(shape, result, path):
-    """Write a PNG picture of *result* on *shape* to *path*.
+    """
+    Write a PNG picture of *result* on *shape* to *path*.
 
     Raises
     ------

@@ -37,7 +37,8 @@ def _vec(arr):
 
 @dataclass(frozen=True)
 class GraspResult:
-    """An optimum (or evaluated) grasp, in the input's own frame and units.
+    """
+    An optimum (or evaluated) grasp, in the input's own frame and units.
 
     Attributes
     ----------

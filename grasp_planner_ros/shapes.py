@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Built-in shapes and shape files: polygons, point sets and meshes.
+"""
+Built-in shapes and shape files: polygons, point sets and meshes.
 
 ``load_shape(spec)`` accepts ``builtin:NAME`` or a path.  Planar shapes come back as
 (n, 2) float arrays, point files as (n, 3) arrays, meshes as :class:`trimesh.Trimesh`.
@@ -121,7 +122,8 @@ BUILTINS_3D = {
 
 
 def builtin_shape(name):
-    """Return the builtin shape *name*: an (n, 2) array or a trimesh.Trimesh.
+    """
+    Return the builtin shape *name*: an (n, 2) array or a trimesh.Trimesh.
 
     Raises
     ------
@@ -138,7 +140,8 @@ def builtin_shape(name):
 
 
 def load_shape(spec):
-    """Load a shape from ``builtin:NAME`` or a file path.
+    """
+    Load a shape from ``builtin:NAME`` or a file path.
 
     Text (``.csv``, ``.txt``, ``.xyz``, anything else not listed below): rows of two or
     three numbers split by commas or white space, one optional header row, ``#`` comments.
@@ -233,7 +236,8 @@ def _parse_text(text, path):
             if first:   # one header row is allowed
                 first = False
                 continue
-            raise ShapeLoadError(f'{path}: line {lineno}: cannot parse {line!r} as numbers')                 from None
+            raise ShapeLoadError(
+                f'{path}: line {lineno}: cannot parse {line!r} as numbers') from None
         first = False
         if width is None:
             width = len(values)

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Numerical tolerances, all in one place.
+"""
+Numerical tolerances, all in one place.
 
 Every tolerance is *relative*: it is multiplied by a length scale of the input (the radius of
 the centred point set) or used on scale-free quantities (angles, ratios, cosines).  No other

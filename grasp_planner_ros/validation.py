@@ -56,7 +56,8 @@ def check_norm(norm):
 
 
 def as_point_array(points, dims=(2, 3), name='points'):
-    """Coerce *points* to a C-contiguous (n, d) float64 array with d in *dims*, all finite.
+    """
+    Coerce *points* to a C-contiguous (n, d) float64 array with d in *dims*, all finite.
 
     Raises
     ------

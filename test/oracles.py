@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Independent brute-force oracles and shape generators for the tests.
+"""
+Independent brute-force oracles and shape generators for the tests.
 
 The oracles share no code with the solvers: the chord is the largest of all pairwise
 distances; the triangle is the maximum over all ordered vertex triples of the closed form

@@ -108,8 +108,8 @@ def test_duplicate_and_collinear_points_are_harmless():
     extra = np.array([[1.0, 0.0], [2.0, 0.5], [1.0, 1.0], [0.0, 0.5], [0.0, 0.0], [2.0, 1.0]])
     pts = np.vstack([base, extra, base])
     assert plan_grasp(pts, fingers=2).chord_length == pytest.approx(np.sqrt(5.0), rel=1e-12)
-    assert plan_grasp(pts, fingers=3).outer_side == pytest.approx(triangle_oracle(base),
-                                                                   rel=REL_EXACT)
+    expected = triangle_oracle(base)
+    assert plan_grasp(pts, fingers=3).outer_side == pytest.approx(expected, rel=REL_EXACT)
     assert plan_grasp(pts, fingers=3).hull_vertices == 4
 
 

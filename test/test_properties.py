@@ -91,8 +91,8 @@ def test_non_finite_coordinates_raise(pts, bad, row):
 
 
 @SETTINGS
-@given(x=finite, y=finite, dx=finite, dy=finite, ts=st.lists(finite, min_size=3,
-                                                               max_size=20))
+@given(x=finite, y=finite, dx=finite, dy=finite,
+       ts=st.lists(finite, min_size=3, max_size=20))
 def test_collinear_points_raise(x, y, dx, dy, ts):
     pts = np.array([[x + t * dx, y + t * dy] for t in ts])
     with pytest.raises(DegenerateShapeError):

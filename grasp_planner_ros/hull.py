@@ -1,0 +1,102 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Convex hulls with an Akl-Toussaint pre-filter, in 2-D and 3-D.
+
+Before calling qhull, the extreme points of the set along a fixed fan of directions (8 in
+2-D, 26 in 3-D) span a small polytope inside the hull; input points strictly inside it can
+never be hull vertices and are dropped in one vectorised pass.  For blob-like inputs that
+removes almost every point, so the whole plan costs less than qhull on the raw input; for
+inputs whose points are all hull vertices (points on a circle or sphere) the filter keeps
+everything and costs a few per cent.
+"""
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+__all__ = ['extreme_directions', 'prefilter', 'hull_vertices']
+
+#: Rows per chunk of the inside test; bounds its temporary memory to a few megabytes.
+_CHUNK_ROWS = 1 << 15
+
+#: Inputs smaller than this skip the pre-filter: qhull alone is faster.
+_MIN_FILTER = 256
+
+#: Fraction of the radius by which a point must be inside the filter polytope to be dropped.
+_FILTER_MARGIN = 1e-9
+
+
+def extreme_directions(dim):
+    """Return the pre-filter's direction fan: (8, 2) or (26, 3) float, not normalised."""
+    if dim == 2:
+        base = np.array([[1, 0], [1, 1], [0, 1], [-1, 1]], dtype=np.float64)
+    else:
+        grid = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T
+        grid = grid[np.any(grid != 0, axis=1)]
+        first = grid[np.argmax(grid != 0, axis=1)[:, None] == np.arange(3)]
+        base = grid[first > 0].astype(np.float64)   # one of each +/- pair: 13
+    return np.vstack([base, -base])
+
+
+def prefilter(local, radius):
+    """
+    Return the rows of *local* that may be hull vertices.
+
+    Parameters
+    ----------
+    local : (n, d) float array
+        Centred points, d in {2, 3}.
+    radius : float
+        max |point|, for the margin.
+
+    Returns
+    -------
+    (m, d) float array, m <= n
+        A subset of *local* containing every hull vertex.
+
+    """
+    n, dim = local.shape
+    if n < _MIN_FILTER:
+        return local
+    dirs = extreme_directions(dim)
+    half = dirs.shape[0] // 2
+    proj = dirs[:half] @ local.T     # (half, n): row-wise reductions are the fast ones
+    idx = np.unique(np.concatenate([proj.argmax(axis=1), proj.argmin(axis=1)]))
+    del proj
+    try:
+        inner = ConvexHull(local[idx])
+    except QhullError:   # flat fan of extremes: no safe filter, keep everything
+        return local
+    normals = inner.equations[:, :-1]
+    offsets = inner.equations[:, -1] + _FILTER_MARGIN * radius
+    keep = np.empty(n, dtype=bool)
+    for lo in range(0, n, _CHUNK_ROWS):
+        block = normals @ local[lo:lo + _CHUNK_ROWS].T     # (facets, rows)
+        block += offsets[:, None]
+        keep[lo:lo + _CHUNK_ROWS] = block.max(axis=0) >= 0.0
+    keep[idx] = True
+    return local[keep]
+
+
+def hull_vertices(local, radius):
+    """
+    Return (hull vertices, hull measure) of centred points; qhull errors propagate.
+
+    The vertices are an (h, d) array, counter-clockwise in 2-D; the measure is the area in
+    2-D and the volume in 3-D.
+    """
+    candidates = prefilter(local, radius)
+    hull = ConvexHull(candidates)
+    return candidates[hull.vertices], float(hull.volume)
