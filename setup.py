@@ -68,7 +68,6 @@ setup(
     maintainer_email='maintainers@grasp-planner.example.com',
     description='Provably optimum force-closure grasps (Mirtich and Canny) for ROS 2.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'grasp-planner = grasp_planner_ros.cli:main',

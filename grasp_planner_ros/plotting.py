@@ -117,15 +117,19 @@ def _plot_planar(plt, points, result):
                                               0.25 * span)):
         ax.plot([a[0], b[0]], [a[1], b[1]], color='#e67e22', lw=1.0,
                 label='friction cones' if k == 0 else None)
+    g = result.grip_center
+    for k, (c, n) in enumerate(zip(contacts, pushes)):
+        reach = max(float(np.dot(g - c, n)), 0.0) + 0.1 * span
+        ax.plot([c[0], c[0] + reach * n[0]], [c[1], c[1] + reach * n[1]], ':', color='#555555',
+                lw=1.0, label='lines of action' if k == 0 else None)
     for c, n in zip(contacts, pushes):
         ax.annotate('', xy=c, xytext=c - 0.2 * span * n,
                     arrowprops=dict(arrowstyle='->', color='#27ae60', lw=2.0))
     ax.plot(contacts[:, 0], contacts[:, 1], 'o', color='#27ae60', ms=8, label='fingers')
-    g = result.grip_center
     ax.plot([g[0]], [g[1]], 'x', color='k', ms=10, mew=2, label='center of grip')
     ax.set_aspect('equal')
     ax.margins(0.15)
-    ax.legend(loc='best', fontsize=8)
+    ax.legend(loc='upper left', bbox_to_anchor=(1.02, 1.0), fontsize=8)
     ax.set_title(_title(result), fontsize=10)
     return fig
 

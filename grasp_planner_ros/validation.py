@@ -67,7 +67,7 @@ def as_point_array(points, dims=(2, 3), name='points'):
 
     """
     try:
-        arr = np.array(points, dtype=np.float64, copy=True)
+        arr = np.asarray(points, dtype=np.float64)   # no copy: callers never write to it
     except (TypeError, ValueError) as exc:
         raise InvalidShapeError(f'{name} must be numeric, could not convert: {exc}') from None
     if arr.ndim != 2 or arr.shape[1] not in dims:
