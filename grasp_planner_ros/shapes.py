@@ -193,12 +193,17 @@ def _load_mesh(path):
     trimesh = _trimesh()
     try:
         loaded = trimesh.load(path, force='mesh', process=False)
+    except IndexError as exc:
+        raise ShapeLoadError(
+            f'cannot load mesh {path}: face index out of range ({_first_line(exc)})') from None
     except Exception as exc:  # noqa: B902 - trimesh raises many unrelated types on bad files
         raise ShapeLoadError(f'cannot load mesh {path}: {_first_line(exc)}') from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise ShapeLoadError(f'cannot load mesh {path}: no triangle mesh in file')
     if len(loaded.vertices) == 0:
-        raise ShapeLoadError(f'mesh {path} is empty (no vertices)')
+        kind = os.path.splitext(path)[1].lstrip('.').upper()
+        raise ShapeLoadError(
+            f'cannot load mesh {path}: no vertices (empty, or not a valid {kind} file)')
     return loaded
 
 
