@@ -32,12 +32,9 @@ import sys
 import time
 import tracemalloc
 
+from grasp_planner_ros import plan_grasp
 import numpy as np
 from scipy.spatial import ConvexHull
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
-
-from grasp_planner_ros import plan_grasp  # noqa: E402
 
 CAP_S = 60.0
 

@@ -48,7 +48,7 @@ def build_parser():
     plan = subparsers.add_parser(
         'plan', help='plan the optimum grasp of one shape',
         description='Plan the optimum grasp of a polygon, point set or mesh and print it. '
-                    'Coordinates are reported in the input\'s own frame and units.')
+                    "Coordinates are reported in the input's own frame and units.")
     plan.add_argument(
         'input', metavar='INPUT',
         help='a CSV or whitespace text file of "x y" (or "x y z") rows, one header row '

@@ -124,7 +124,7 @@ def _plot_planar(plt, points, result):
                 lw=1.0, label='lines of action' if k == 0 else None)
     for c, n in zip(contacts, pushes):
         ax.annotate('', xy=c, xytext=c - 0.2 * span * n,
-                    arrowprops=dict(arrowstyle='->', color='#27ae60', lw=2.0))
+                    arrowprops={'arrowstyle': '->', 'color': '#27ae60', 'lw': 2.0})
     ax.plot(contacts[:, 0], contacts[:, 1], 'o', color='#27ae60', ms=8, label='fingers')
     ax.plot([g[0]], [g[1]], 'x', color='k', ms=10, mew=2, label='center of grip')
     ax.set_aspect('equal')

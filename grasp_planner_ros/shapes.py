@@ -234,7 +234,7 @@ def _parse_text(text, path):
         line = raw.split('#', 1)[0].strip()
         if not line:
             continue
-        fields = [f for f in line.replace(',', ' ').replace(';', ' ').split()]
+        fields = line.replace(',', ' ').replace(';', ' ').split()
         try:
             values = [float(f) for f in fields]
         except ValueError:

@@ -20,9 +20,9 @@ import subprocess
 import sys
 
 import numpy as np
+from oracles import chord_oracle, triangle_oracle
 import pytest
 
-from oracles import chord_oracle, triangle_oracle
 
 PLANAR_KEYS = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals',
                'grip_center', 'category', 'q1', 'q2', 'force_closure', 'hull_vertices',

@@ -24,7 +24,7 @@ CORE_MODULES = ['grasp_planner_ros', 'grasp_planner_ros.planner', 'grasp_planner
                 'grasp_planner_ros.quality', 'grasp_planner_ros.spatial',
                 'grasp_planner_ros.shapes', 'grasp_planner_ros.cli']
 
-PROBE = '''
+PROBE = """
 import json, sys
 import numpy as np
 import {module}
@@ -35,7 +35,7 @@ ros = sorted(m for m in sys.modules
              or m.split('.')[0].endswith('_msgs') or m.split('.')[0].endswith('_srvs')
              or m.startswith('grasp_planner_ros.node') or m.startswith('grasp_planner_ros.conv'))
 print(json.dumps(ros))
-'''
+"""
 
 
 @pytest.mark.parametrize('module', CORE_MODULES)

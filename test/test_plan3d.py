@@ -20,15 +20,14 @@ from pathlib import Path
 import subprocess
 import sys
 
-import numpy as np
-import pytest
-import trimesh
-
 from grasp_planner_ros import (DegenerateShapeError, InvalidParameterError, InvalidShapeError,
                                plan_grasp, ShapeLoadError)
 from grasp_planner_ros.shapes import load_shape
-
+import numpy as np
 from oracles import triangle_oracle
+import pytest
+import trimesh
+
 
 SHARED_MESHES = Path(__file__).resolve().parents[1].parent / 'shared' / 'meshes'
 KEYS_3D = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals', 'grip_center',

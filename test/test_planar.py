@@ -14,14 +14,13 @@
 
 """The planar core against brute-force oracles, known answers and invariances."""
 
-import numpy as np
-import pytest
-
 from grasp_planner_ros import DegenerateShapeError, plan_grasp
 from grasp_planner_ros import planar
 from grasp_planner_ros.tolerances import REL_EXACT
-
+import numpy as np
 from oracles import chord_oracle, random_convex, random_star, triangle_oracle
+import pytest
+
 
 SEEDS = range(150)
 

@@ -14,14 +14,13 @@
 
 """Property tests: rigid motions and scaling act on plans as geometry says they must."""
 
-from hypothesis import given, HealthCheck, settings, strategies as st
-import numpy as np
-import pytest
-
 from grasp_planner_ros import (DegenerateShapeError, InvalidParameterError, InvalidShapeError,
                                plan_grasp)
-
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
 from oracles import random_star
+import pytest
+
 
 SETTINGS = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])

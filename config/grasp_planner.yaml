@@ -1,0 +1,27 @@
+# Default parameters of the grasp_planner node (grasp_planner_ros).
+# Load with: ros2 run grasp_planner_ros grasp_planner --ros-args --params-file <this file>
+# The node also reads this file by itself at start-up when it is installed (share/) or in a
+# source checkout; command-line --params-file and -p values still win.
+# '/**' matches the node under any name or namespace.
+/**:
+  ros__parameters:
+    # Number of fingers: 2 (maximum chord, planar shapes) or 3 (triangle / prism).
+    fingers: 3
+    # Coulomb friction coefficient mu at the contacts, dimensionless, >= 0.
+    friction_coefficient: 0.5
+    # Finger-force norm of the quality measures: 'l1' (sum) or 'linf' (largest force).
+    force_norm: l1
+    # Frame of shape_msgs/Mesh inputs (they carry no header).
+    mesh_frame_id: base_link
+    # Mesh file or builtin:NAME planned by the ~/plan service when set; '' = none.
+    mesh_file: ''
+    # Inputs with more vertices than this are rejected with a warning.
+    max_vertices: 200000
+    # Out-of-plane distance allowed for polygon points, relative to the polygon radius.
+    planarity_tolerance: 1.0e-06
+    # Publish RViz markers on grasp_markers.
+    publish_markers: true
+    # Marker size in metres; 0.0 sizes the markers from the grasp.
+    marker_scale: 0.0
+    # Depth of the keep-last input subscriptions (read-only at run time).
+    input_queue_depth: 10

@@ -1,0 +1,67 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Draw docs/pose_convention.png: the poses the node publishes for a polygon grasp."""
+
+import os
+
+from grasp_planner_ros.conversions import (frame_from_pose, plan_from_message,
+                                           PlannerConfig, polygon_from_points)
+import matplotlib
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def main():
+    """Plan a hexagon-like polygon and draw each finger's x (red) and y (green) axes."""
+    angles = np.linspace(0.0, 2.0 * np.pi, 8)[:-1] + 0.2
+    pts = np.column_stack([np.cos(angles) * 1.2, np.sin(angles) * 0.8])
+    out = plan_from_message(polygon_from_points(pts, Header(frame_id='base_link')),
+                            PlannerConfig())
+    fig, ax = plt.subplots(figsize=(6, 5))
+    ring = np.vstack([pts, pts[:1]])
+    ax.fill(ring[:, 0], ring[:, 1], color='0.9', edgecolor='0.4', label='polygon')
+    for k, pose in enumerate(out.poses.poses):
+        pos, rot = frame_from_pose(pose)
+        for col, color, name in ((0, 'tab:red', 'x: push'), (1, 'tab:green', 'y = z × x')):
+            d = rot[:2, col] * 0.35
+            ax.annotate('', xy=pos[:2] + d, xytext=pos[:2],
+                        arrowprops={'arrowstyle': '->', 'color': color, 'lw': 2})
+            if k == 0:
+                ax.text(*(pos[:2] + d * 1.15), name, color=color, fontsize=9)
+        ax.plot(*pos[:2], 'o', color='tab:blue', ms=9, mfc='white', mew=2)
+        ax.plot(*pos[:2], '.', color='tab:blue', ms=4)
+        ax.text(pos[0] + 0.05, pos[1] - 0.12, f'finger {k}', fontsize=8)
+    center = out.result.grip_center
+    ax.plot(center[0], center[1], '*', color='goldenrod', ms=12, label='grip center')
+    ax.plot([], [], 'o', color='tab:blue', mfc='white', mew=2,
+            label='z: grip-plane normal (out of page)')
+    ax.set_xlim(pts[:, 0].min() - 0.6, pts[:, 0].max() + 0.6)
+    ax.set_ylim(pts[:, 1].min() - 0.6, pts[:, 1].max() + 0.6)
+    ax.set_aspect('equal')
+    ax.set_xlabel('x (base_link)')
+    ax.set_ylabel('y (base_link)')
+    ax.set_title('grasp_contacts: position = contact, +x = push direction, '
+                 '+z = plane normal', fontsize=9)
+    ax.legend(loc='upper center', bbox_to_anchor=(0.5, -0.15), ncol=2, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(HERE, 'pose_convention.png'), dpi=120)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,720 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Messages in, messages out: the ROS skin around :func:`~grasp_planner_ros.plan_grasp`.
+
+Shared by the live node and the rosbag tools, so that both give bit-identical answers for
+the same message.  Nothing here touches rclpy nodes; only message classes are used.
+
+Pose convention (``grasp_contacts``): one pose per finger, position = contact point, +x
+along the finger's push direction (the inward normal), +z along the grip-plane normal (the
+polygon's plane normal for a polygon, the prism axis for a solid), +y = z cross x.
+
+The plane normal of a polygon is the normal of its least-squares plane, oriented towards
++z of the header frame (towards +y for a vertical plane, towards +x for a plane normal to
++x), so a polygon in the xy-plane is planned with the frame's own x and y axes.
+"""
+
+from dataclasses import dataclass, field, replace
+import math
+import os
+import sys
+from typing import Optional
+
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point, Point32, PolygonStamped, Pose, PoseArray, Quaternion
+import numpy as np
+from shape_msgs.msg import Mesh, MeshTriangle
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
+from .planner import plan_grasp
+from .result import frozen_array, GraspResult
+from .tolerances import ANGLE_TOL, REL_FLOAT32, REL_PLANARITY
+from .validation import as_point_array, check_fingers, check_friction, check_norm
+
+__all__ = [
+    'PACKAGE_NAME',
+    'PARAMETER_FIELDS',
+    'PlannerConfig',
+    'PlanOutput',
+    'plan_from_message',
+    'plan_from_shape',
+    'output_from_result',
+    'config_from_parameters',
+    'parameters_from_config',
+    'find_default_config',
+    'read_parameter_file',
+    'copy_header',
+    'points_from_polygon',
+    'polygon_from_points',
+    'arrays_from_mesh',
+    'mesh_from_arrays',
+    'quaternion_from_matrix',
+    'matrix_from_quaternion',
+    'pose_from_frame',
+    'frame_from_pose',
+    'grasp_from_poses',
+    'finger_frame',
+]
+
+PACKAGE_NAME = 'grasp_planner_ros'
+
+#: ROS parameter name -> :class:`PlannerConfig` field.
+PARAMETER_FIELDS = {
+    'fingers': 'fingers',
+    'friction_coefficient': 'friction',
+    'force_norm': 'norm',
+    'mesh_frame_id': 'mesh_frame_id',
+    'mesh_file': 'mesh_file',
+    'max_vertices': 'max_vertices',
+    'planarity_tolerance': 'planarity_tolerance',
+    'publish_markers': 'publish_markers',
+    'marker_scale': 'marker_scale',
+    'input_queue_depth': 'input_queue_depth',
+}
+
+# Marker ids inside the namespace: fingers 0..k-1, then these (k at most 3).
+_ID_SHAPE, _ID_CENTER, _ID_TEXT = 10, 11, 12
+_RED = (0.9, 0.2, 0.2, 1.0)
+_GREEN = (0.2, 0.8, 0.3, 1.0)
+_YELLOW = (1.0, 0.85, 0.1, 1.0)
+_WHITE = (1.0, 1.0, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """
+    Immutable planner settings, one field per node parameter (validated on creation).
+
+    Attributes
+    ----------
+    fingers : int
+        2 or 3 (parameter ``fingers``).
+    friction : float
+        Coulomb friction coefficient mu >= 0, dimensionless (``friction_coefficient``).
+    norm : str
+        Finger-force norm, 'l1' or 'linf' (``force_norm``).
+    mesh_frame_id : str
+        Frame of ``shape_msgs/Mesh`` inputs, which carry no header (``mesh_frame_id``).
+    mesh_file : str
+        Mesh file or ``builtin:NAME`` the ``~/plan`` service plans when set; '' = none.
+    max_vertices : int
+        Inputs with more vertices (polygon points or mesh vertices) are rejected.
+    planarity_tolerance : float
+        Out-of-plane distance allowed for polygon points, relative to the polygon radius.
+    publish_markers : bool
+        Whether the node publishes ``grasp_markers``.
+    marker_scale : float
+        Marker size in input units (metres); 0 sizes them from the grasp itself.
+    input_queue_depth : int
+        Depth of the keep-last input subscriptions.
+
+    Raises
+    ------
+    InvalidParameterError
+        On construction (also through :func:`dataclasses.replace`) when a value breaks its
+        rule; the message names the parameter.
+
+    """
+
+    fingers: int = 3
+    friction: float = 0.5
+    norm: str = 'l1'
+    mesh_frame_id: str = 'base_link'
+    mesh_file: str = ''
+    max_vertices: int = 200000
+    planarity_tolerance: float = REL_PLANARITY
+    publish_markers: bool = True
+    marker_scale: float = 0.0
+    input_queue_depth: int = 10
+
+    def __post_init__(self):
+        """Validate and normalise every field."""
+        object.__setattr__(self, 'fingers', check_fingers(self.fingers))
+        object.__setattr__(self, 'friction', check_friction(self.friction))
+        object.__setattr__(self, 'norm', check_norm(self.norm))
+        frame = self.mesh_frame_id
+        if not isinstance(frame, str) or not frame.strip() or frame != frame.strip():
+            raise InvalidParameterError(
+                f'mesh_frame_id must be a non-empty frame name without spaces, got {frame!r}')
+        if not isinstance(self.mesh_file, str):
+            raise InvalidParameterError(f'mesh_file must be a string, got {self.mesh_file!r}')
+        _check_int('max_vertices', self.max_vertices, 3)
+        _check_int('input_queue_depth', self.input_queue_depth, 1)
+        _check_real('planarity_tolerance', self.planarity_tolerance, upper=1.0)
+        _check_real('marker_scale', self.marker_scale)
+        if not isinstance(self.publish_markers, bool):
+            raise InvalidParameterError(
+                f'publish_markers must be true or false, got {self.publish_markers!r}')
+        object.__setattr__(self, 'planarity_tolerance', float(self.planarity_tolerance))
+        object.__setattr__(self, 'marker_scale', float(self.marker_scale))
+
+
+def _check_int(name, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InvalidParameterError(f'{name} must be an integer >= {minimum}, got {value!r}')
+
+
+def _check_real(name, value, upper=math.inf):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InvalidParameterError(f'{name} must be a number, got {value!r}')
+    if not math.isfinite(value) or value < 0.0 or value >= upper:
+        bound = '' if upper == math.inf else f' and < {upper:g}'
+        raise InvalidParameterError(f'{name} must be finite, >= 0{bound}, got {value!r}')
+
+
+def config_from_parameters(values, base=None):
+    """
+    Return *base* (default: :class:`PlannerConfig()`) with ROS parameters applied.
+
+    Parameters
+    ----------
+    values : mapping of str to value
+        ROS parameter names (see :data:`PARAMETER_FIELDS`); other names are ignored.
+    base : PlannerConfig, optional
+        Config whose other fields are kept.
+
+    Raises
+    ------
+    InvalidParameterError
+        If a value breaks its rule; the message starts with the parameter name.
+
+    """
+    config = PlannerConfig() if base is None else base
+    for name, value in values.items():
+        if name not in PARAMETER_FIELDS:
+            continue
+        try:
+            config = replace(config, **{PARAMETER_FIELDS[name]: value})
+        except InvalidParameterError as exc:
+            raise InvalidParameterError(f'parameter {name}={value!r} rejected: {exc}') from None
+    return config
+
+
+def parameters_from_config(config):
+    """Return the ROS parameter values of *config* as a dict (inverse of the above)."""
+    return {name: getattr(config, attr) for name, attr in PARAMETER_FIELDS.items()}
+
+
+def find_default_config():
+    """
+    Return the path of the default ``config/grasp_planner.yaml``, or None if not found.
+
+    Looked up, in order: the package's share directory in the ament index (a colcon or ROS
+    install), ``<sys.prefix>/share/grasp_planner_ros`` (``pip install .``), and the source
+    checkout beside this package (``pip install -e .``).
+    """
+    name = os.path.join('config', 'grasp_planner.yaml')
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(os.path.join(get_package_share_directory(PACKAGE_NAME), name))
+    except (ImportError, LookupError, OSError, ValueError):
+        pass  # no ament index (pip install): fall through to the other places
+    candidates.append(os.path.join(sys.prefix, 'share', PACKAGE_NAME, name))
+    candidates.append(os.path.join(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__))), name))
+    for path in candidates:
+        if os.path.isfile(path):
+            return path
+    return None
+
+
+def read_parameter_file(path, node_name='grasp_planner'):
+    """
+    Return the ``ros__parameters`` of a ROS 2 parameter file for *node_name* as a dict.
+
+    Entries for ``/**``, ``/**/node_name``, ``node_name`` and ``/node_name`` are merged in
+    that order (later, more specific ones win).
+
+    Raises
+    ------
+    InvalidParameterError
+        Unreadable file or not a ROS 2 parameter file.
+
+    """
+    import yaml
+    try:
+        with open(path, encoding='utf-8') as stream:
+            data = yaml.safe_load(stream)
+    except (OSError, yaml.YAMLError) as exc:
+        raise InvalidParameterError(f'{path}: cannot read parameter file: {exc}') from None
+    if not isinstance(data, dict):
+        raise InvalidParameterError(f'{path}: not a ROS 2 parameter file')
+    merged = {}
+    for key in ('/**', f'/**/{node_name}', node_name, f'/{node_name}'):
+        entry = data.get(key)
+        if isinstance(entry, dict) and isinstance(entry.get('ros__parameters'), dict):
+            merged.update(entry['ros__parameters'])
+    return merged
+
+
+@dataclass(frozen=True)
+class PlanOutput:
+    """
+    What the node publishes for one input.
+
+    Attributes
+    ----------
+    result : GraspResult
+        The grasp in the output header's frame: contacts, normals and grip center are 3-D
+        even for a polygon (whose ``dimension`` stays 2: it is planned in its plane).
+    poses : geometry_msgs.msg.PoseArray
+        One pose per finger (see the module docstring for the convention).
+    markers : visualization_msgs.msg.MarkerArray
+        DELETEALL, an arrow per finger, the chord or triangle, the grip center and a text.
+        Always built; the node publishes them only when ``publish_markers`` is true.
+    grip_normal : (3,) float array, unit, header frame
+        The grip-plane normal, the +z axis of every pose.
+    planar_result : GraspResult or None
+        For a polygon, the planar solver's result in plane coordinates (origin at the
+        frame origin's projection, axes ``plane_axes[0]`` and ``plane_axes[1]``).
+    plane_axes : (3, 3) float array or None
+        Rows u, v, n of the polygon's plane frame (n = grip_normal).
+
+    """
+
+    result: GraspResult
+    poses: PoseArray
+    markers: MarkerArray
+    grip_normal: np.ndarray
+    planar_result: Optional[GraspResult] = None
+    plane_axes: Optional[np.ndarray] = field(default=None)
+
+
+def copy_header(header):
+    """Return a new ``std_msgs/Header`` with the frame and stamp of *header*."""
+    return Header(frame_id=header.frame_id,
+                  stamp=Time(sec=header.stamp.sec, nanosec=header.stamp.nanosec))
+
+
+def points_from_polygon(msg):
+    """
+    Return the points of a ``PolygonStamped`` (or ``Polygon``) as an (n, 3) float64 array.
+
+    Coordinates are the message's float32 values, exactly, in the header frame.
+    """
+    polygon = msg.polygon if hasattr(msg, 'polygon') else msg
+    pts = polygon.points
+    out = np.empty((len(pts), 3), dtype=np.float64)
+    for i, p in enumerate(pts):
+        out[i] = (p.x, p.y, p.z)
+    return out
+
+
+def polygon_from_points(points, header=None):
+    """
+    Return a ``PolygonStamped`` holding *points* ((n, 2) or (n, 3); z = 0 for (n, 2)).
+
+    Coordinates are rounded to float32, as ``geometry_msgs/Point32`` stores them.
+    """
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim == 2 and arr.shape[1] == 2:
+        arr = np.column_stack([arr, np.zeros(arr.shape[0])])
+    msg = PolygonStamped()
+    if header is not None:
+        msg.header = copy_header(header)
+    msg.polygon.points = [Point32(x=float(x), y=float(y), z=float(z)) for x, y, z in arr]
+    return msg
+
+
+def arrays_from_mesh(msg):
+    """Return ``(vertices (n, 3) float64, triangles (m, 3) int64)`` of a ``shape_msgs/Mesh``."""
+    verts = msg.vertices
+    vertices = np.empty((len(verts), 3), dtype=np.float64)
+    for i, p in enumerate(verts):
+        vertices[i] = (p.x, p.y, p.z)
+    tris = msg.triangles
+    triangles = np.empty((len(tris), 3), dtype=np.int64)
+    for i, t in enumerate(tris):
+        triangles[i] = t.vertex_indices
+    return vertices, triangles
+
+
+def mesh_from_arrays(vertices, triangles):
+    """Return a ``shape_msgs/Mesh`` from (n, 3) vertices and (m, 3) non-negative indices."""
+    msg = Mesh()
+    msg.vertices = [Point(x=float(x), y=float(y), z=float(z))
+                    for x, y, z in np.asarray(vertices, dtype=np.float64)]
+    msg.triangles = [MeshTriangle(vertex_indices=np.asarray(t, dtype=np.uint32))
+                     for t in np.asarray(triangles, dtype=np.int64).reshape(-1, 3)]
+    return msg
+
+
+def quaternion_from_matrix(rotation):
+    """Return the unit quaternion (x, y, z, w), w >= 0, of a (3, 3) rotation matrix."""
+    m = np.asarray(rotation, dtype=np.float64)
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    # Shepperd's method: divide by the largest of the four candidate magnitudes.
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        q = (m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1], 0.25 * s * s)
+    elif m[0, 0] >= m[1, 1] and m[0, 0] >= m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = (0.25 * s * s, m[0, 1] + m[1, 0], m[0, 2] + m[2, 0], m[2, 1] - m[1, 2])
+    elif m[1, 1] >= m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = (m[0, 1] + m[1, 0], 0.25 * s * s, m[1, 2] + m[2, 1], m[0, 2] - m[2, 0])
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = (m[0, 2] + m[2, 0], m[1, 2] + m[2, 1], 0.25 * s * s, m[1, 0] - m[0, 1])
+    q = np.array(q) / s
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0.0 else q
+
+
+def matrix_from_quaternion(quaternion):
+    """Return the (3, 3) rotation matrix of a quaternion (x, y, z, w), normalised first."""
+    x, y, z, w = np.asarray(quaternion, dtype=np.float64) / np.linalg.norm(quaternion)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def pose_from_frame(position, rotation):
+    """Return a ``geometry_msgs/Pose`` from a (3,) position and a (3, 3) rotation matrix."""
+    q = quaternion_from_matrix(rotation)
+    p = np.asarray(position, dtype=np.float64)
+    return Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                       w=float(q[3])))
+
+
+def frame_from_pose(pose):
+    """Return ``(position (3,), rotation (3, 3))`` of a ``geometry_msgs/Pose``."""
+    o = pose.orientation
+    position = np.array([pose.position.x, pose.position.y, pose.position.z])
+    return position, matrix_from_quaternion((o.x, o.y, o.z, o.w))
+
+
+def grasp_from_poses(msg):
+    """Return ``(contacts, push_directions, grip_normals)``, each (k, 3), of a PoseArray."""
+    frames = [frame_from_pose(p) for p in msg.poses]
+    contacts = np.array([f[0] for f in frames]).reshape(-1, 3)
+    rotations = np.array([f[1] for f in frames]).reshape(-1, 3, 3)
+    return contacts, rotations[:, :, 0], rotations[:, :, 2]
+
+
+def finger_frame(push, grip_normal):
+    """
+    Return the (3, 3) rotation with columns x = push (made normal to z), y, z = grip_normal.
+
+    Raises
+    ------
+    DegenerateShapeError
+        If the push direction is parallel to the grip normal.
+
+    """
+    z = np.asarray(grip_normal, dtype=np.float64)
+    z = z / np.linalg.norm(z)
+    x = np.asarray(push, dtype=np.float64)
+    x = x - (x @ z) * z
+    length = np.linalg.norm(x)
+    if not length > ANGLE_TOL:
+        raise DegenerateShapeError('finger push direction is parallel to the grip normal')
+    x = x / length
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _axis_least_aligned(vector):
+    return np.eye(3)[int(np.argmin(np.abs(vector)))]
+
+
+def _oriented_normal(normal):
+    """Flip *normal* into the +z hemisphere (then +y, then +x on the boundary)."""
+    for k in (2, 1, 0):
+        if abs(normal[k]) > ANGLE_TOL:
+            return normal if normal[k] > 0.0 else -normal
+    return normal  # unreachable for a unit vector
+
+
+def _polygon_plane(points, rel_tol):
+    """
+    Fit the polygon's plane; return ``(origin, axes (3, 3) rows u, v, n, points2d)``.
+
+    *points* : (n, 3) float64, finite, header frame.
+    """
+    n = points.shape[0]
+    if n < 3:
+        raise DegenerateShapeError(f'polygon needs at least 3 points, got {n}')
+    centroid = points.mean(axis=0)
+    centred = points - centroid
+    radius = float(np.sqrt(np.max(np.einsum('ij,ij->i', centred, centred))))
+    if radius == 0.0:
+        raise DegenerateShapeError(f'polygon is degenerate: all {n} points coincide')
+    # Allowed out-of-plane / off-line distance: relative to the polygon's size, but never
+    # below the float32 rounding of Point32 coordinates of this magnitude.
+    tol = max(rel_tol * radius, REL_FLOAT32 * float(np.max(np.abs(points))))
+    flat_axes = np.flatnonzero(np.ptp(points, axis=0) == 0.0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    if flat_axes.size:
+        normal = np.eye(3)[flat_axes[-1]]   # exactly axis-aligned plane: keep the axis exact
+    else:
+        normal = _oriented_normal(vt[2] if vt.shape[0] == 3 else np.cross(vt[0], vt[1]))
+    off_plane = float(np.max(np.abs(centred @ normal)))
+    if off_plane > tol:
+        raise InvalidShapeError(
+            f'polygon is not planar: a point lies {off_plane:.3g} from the fitted plane '
+            f'(tolerance {tol:.3g})')
+    width = float(np.ptp(centred @ vt[1]))
+    if width <= tol:
+        raise DegenerateShapeError(
+            f'polygon is degenerate: its {n} points are collinear (width {width:.3g})')
+    u = _axis_least_aligned(normal)
+    u = u - (u @ normal) * normal
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    origin = (centroid @ normal) * normal   # projection of the frame origin onto the plane
+    axes = np.stack([u, v, normal])
+    local = points - origin
+    return origin, axes, np.column_stack([local @ u, local @ v])
+
+
+def _check_size(count, what, config):
+    if count > config.max_vertices:
+        raise InvalidShapeError(
+            f'{what} has {count} vertices, more than max_vertices={config.max_vertices}')
+
+
+def plan_from_message(msg, config, header=None):
+    """
+    Plan the optimum grasp of a ``shape_msgs/Mesh`` or ``geometry_msgs/PolygonStamped``.
+
+    Parameters
+    ----------
+    msg : shape_msgs.msg.Mesh or geometry_msgs.msg.PolygonStamped
+        The shape, in the frame of *header*.  Polygon points may lie in any plane.
+    config : PlannerConfig
+        Planner settings.
+    header : std_msgs.msg.Header, optional
+        Frame and stamp of the outputs.  Required in spirit for a Mesh (the node passes
+        ``mesh_frame_id`` and the receive time; a frame of ``config.mesh_frame_id`` and a
+        zero stamp when omitted); a polygon's own header when omitted.
+
+    Returns
+    -------
+    PlanOutput
+
+    Raises
+    ------
+    InvalidShapeError
+        Empty mesh, NaN or infinite coordinates, triangle index out of range, non-planar
+        polygon, more vertices than ``config.max_vertices``.
+    DegenerateShapeError
+        Fewer than three points, coincident or collinear polygon, flat or tiny mesh.
+    InvalidParameterError
+        The message is neither a Mesh nor a PolygonStamped, or the config is not a
+        PlannerConfig.
+
+    """
+    if not isinstance(config, PlannerConfig):
+        raise InvalidParameterError(f'config must be a PlannerConfig, got {type(config)!r}')
+    if isinstance(msg, PolygonStamped):
+        _check_size(len(msg.polygon.points), 'polygon', config)
+        points = as_point_array(points_from_polygon(msg), dims=(3,), name='polygon')
+        out_header = copy_header(msg.header if header is None else header)
+        origin, axes, pts2 = _polygon_plane(points, config.planarity_tolerance)
+        planar = plan_grasp(pts2, fingers=config.fingers, friction=config.friction,
+                            norm=config.norm)
+        return _output_planar(planar, origin, axes, out_header, config)
+    if isinstance(msg, Mesh):
+        _check_size(len(msg.vertices), 'mesh', config)
+        if not msg.vertices or not msg.triangles:
+            raise InvalidShapeError(
+                f'mesh is empty: {len(msg.vertices)} vertices, {len(msg.triangles)} triangles')
+        vertices, triangles = arrays_from_mesh(msg)
+        vertices = as_point_array(vertices, dims=(3,), name='mesh vertices')
+        if triangles.max() >= vertices.shape[0]:
+            bad = int(np.argmax(triangles.max(axis=1) >= vertices.shape[0]))
+            raise InvalidShapeError(
+                f'mesh triangle {bad} has vertex index {int(triangles[bad].max())}, '
+                f'out of range for {vertices.shape[0]} vertices')
+        if header is None:
+            header = Header(frame_id=config.mesh_frame_id)
+        # Only the vertices used by a triangle belong to the surface.
+        used = vertices[np.unique(triangles)]
+        return plan_from_shape(used, config, header)
+    raise InvalidParameterError(
+        f'expected a shape_msgs/Mesh or geometry_msgs/PolygonStamped, got {type(msg).__name__}')
+
+
+def plan_from_shape(shape, config, header):
+    """
+    Plan a shape from :func:`~grasp_planner_ros.shapes.load_shape` and build the messages.
+
+    Parameters
+    ----------
+    shape : (n, 2) array, (n, 3) array or trimesh.Trimesh
+        A polygon in the xy-plane of *header*, a point set or a mesh, header frame.
+    config : PlannerConfig
+        Planner settings.
+    header : std_msgs.msg.Header
+        Frame and stamp of the outputs.
+
+    Raises
+    ------
+    GraspPlanningError
+        Whatever :func:`~grasp_planner_ros.plan_grasp` raises for the shape.
+
+    """
+    if hasattr(shape, 'vertices') and hasattr(shape, 'faces'):
+        _check_size(len(shape.vertices), 'mesh', config)
+    else:
+        _check_size(len(shape), 'shape', config)
+    result = plan_grasp(shape, fingers=config.fingers, friction=config.friction,
+                        norm=config.norm)
+    if result.dimension == 2:
+        axes = np.eye(3)
+        return _output_planar(result, np.zeros(3), axes, copy_header(header), config)
+    return output_from_result(result, copy_header(header), config)
+
+
+def _output_planar(planar, origin, axes, header, config):
+    """Map a planar result (plane coordinates) to the header frame and build the output."""
+    u, v, normal = axes
+
+    def lift(p2):
+        return origin + p2[..., 0:1] * u + p2[..., 1:2] * v
+
+    def turn(d2):
+        return d2[..., 0:1] * u + d2[..., 1:2] * v
+
+    result = replace(planar,
+                     contacts=frozen_array(lift(planar.contacts)),
+                     normals=frozen_array(turn(planar.normals)),
+                     grip_center=frozen_array(lift(planar.grip_center[None, :])[0]))
+    out = output_from_result(result, header, config, grip_normal=normal)
+    return replace(out, planar_result=planar, plane_axes=frozen_array(axes))
+
+
+def output_from_result(result, header, config, grip_normal=None):
+    """
+    Build the PoseArray and MarkerArray of a 3-D-coordinate *result*.
+
+    Parameters
+    ----------
+    result : GraspResult
+        Contacts, normals and grip center as (k, 3), (k, 3), (3,), header frame.
+    header : std_msgs.msg.Header
+        Frame and stamp of the outputs.
+    config : PlannerConfig
+        Planner settings (marker size).
+    grip_normal : (3,) float array, optional
+        +z of every pose; the result's prism axis when omitted, or (two fingers on a solid,
+        which has no prism) the frame axis least aligned with the chord, made normal to it.
+
+    Raises
+    ------
+    DegenerateShapeError
+        A non-finite or degenerate result (never published).
+
+    """
+    contacts = np.asarray(result.contacts, dtype=np.float64)
+    pushes = np.asarray(result.normals, dtype=np.float64)
+    if grip_normal is None:
+        if result.prism_axis is not None:
+            grip_normal = np.asarray(result.prism_axis, dtype=np.float64)
+        else:
+            grip_normal = _axis_least_aligned(pushes[0])
+            grip_normal = grip_normal - (grip_normal @ pushes[0]) * pushes[0]
+    grip_normal = np.asarray(grip_normal, dtype=np.float64)
+    grip_normal = grip_normal / np.linalg.norm(grip_normal)
+    center = np.asarray(result.grip_center, dtype=np.float64)
+    if not (np.isfinite(contacts).all() and np.isfinite(pushes).all()
+            and np.isfinite(center).all() and np.isfinite(grip_normal).all()):
+        raise DegenerateShapeError('planner returned a non-finite grasp; nothing published')
+    rotations = [finger_frame(n, grip_normal) for n in pushes]
+    poses = PoseArray(header=copy_header(header),
+                      poses=[pose_from_frame(c, r) for c, r in zip(contacts, rotations)])
+    markers = _markers(result, contacts, rotations, center, grip_normal, header, config)
+    return PlanOutput(result=result, poses=poses, markers=markers,
+                      grip_normal=frozen_array(grip_normal))
+
+
+def _color(rgba):
+    return ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+
+
+def _point(p):
+    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+def _marker(header, kind, ident, rgba):
+    return Marker(header=copy_header(header), ns='grasp', id=ident, type=kind,
+                  action=Marker.ADD, color=_color(rgba), lifetime=Duration(),
+                  pose=Pose(orientation=Quaternion(w=1.0)))
+
+
+def _outer_triangle(contacts, rotations, center):
+    """
+    Return the (3, 3) corners of the triangle whose sides pass through the contacts.
+
+    Each side is normal to its finger's push direction, in the grip plane through *center*;
+    None if two sides are parallel.
+    """
+    z = rotations[0][:, 2]
+    a = rotations[0][:, 0]
+    b = np.cross(z, a)
+    n2 = np.array([[r[:, 0] @ a, r[:, 0] @ b] for r in rotations])
+    d = np.array([(c - center) @ a * n[0] + (c - center) @ b * n[1]
+                  for c, n in zip(contacts, n2)])
+    corners = []
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        mat = np.array([n2[i], n2[j]])
+        if abs(np.linalg.det(mat)) < ANGLE_TOL:
+            return None
+        xy = np.linalg.solve(mat, [d[i], d[j]])
+        corners.append(center + xy[0] * a + xy[1] * b)
+    return np.array(corners)
+
+
+def _markers(result, contacts, rotations, center, grip_normal, header, config):
+    """DELETEALL first (so RViz drops the previous set), then the grasp's markers."""
+    span = result.chord_length if result.fingers == 2 else result.outer_side
+    size = config.marker_scale
+    if not size > 0.0:
+        size = float(span) if span and math.isfinite(span) and span > 0.0 else 1.0
+        size *= 0.25
+    clear = Marker(header=copy_header(header), ns='grasp', action=Marker.DELETEALL)
+    items = [clear]
+    for k, (c, r) in enumerate(zip(contacts, rotations)):
+        arrow = _marker(header, Marker.ARROW, k, _RED)
+        # The arrow ends at the contact and points along the push direction.
+        arrow.points = [_point(c - size * r[:, 0]), _point(c)]
+        arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.08 * size, 0.16 * size, 0.25 * size
+        items.append(arrow)
+    shape = _marker(header, Marker.LINE_STRIP, _ID_SHAPE, _GREEN)
+    shape.scale.x = 0.03 * size
+    if result.fingers == 2:
+        shape.points = [_point(contacts[0]), _point(contacts[1])]
+    else:
+        corners = _outer_triangle(contacts, rotations, center)
+        corners = contacts if corners is None else corners
+        shape.points = [_point(p) for p in corners] + [_point(corners[0])]
+    items.append(shape)
+    dot = _marker(header, Marker.SPHERE, _ID_CENTER, _YELLOW)
+    dot.pose.position = _point(center)
+    dot.scale.x = dot.scale.y = dot.scale.z = 0.15 * size
+    items.append(dot)
+    text = _marker(header, Marker.TEXT_VIEW_FACING, _ID_TEXT, _WHITE)
+    text.pose.position = _point(center + 0.5 * size * grip_normal)
+    text.scale.z = 0.2 * size
+    text.text = f'{result.category}  Q1={result.q1:.4g}  Q2={result.q2:.4g}'
+    items.append(text)
+    return MarkerArray(markers=items)
