@@ -40,7 +40,7 @@ from geometry_msgs.msg import PolygonStamped, PoseArray  # noqa: E402
 from grasp_planner_ros import plan_grasp  # noqa: E402
 from grasp_planner_ros.conversions import (mesh_from_arrays, plan_from_message,  # noqa: E402
                                            PlannerConfig, polygon_from_points)
-from grasp_planner_ros.node import input_qos, OUTPUT_QOS  # noqa: E402
+from grasp_planner_ros.node import input_qos, output_qos  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
@@ -53,6 +53,8 @@ BUNNY = os.path.join(HERE, '..', '..', 'shared', 'meshes', 'stanford-bunny.obj')
 #: Longest wait for one reply, and for the subprocesses to come up.
 TIMEOUT = 30.0
 STARTUP_TIMEOUT = 60.0
+#: Output history of the node and of our subscription in this benchmark (messages).
+STREAM_DEPTH = 1000
 
 
 class Echo(Node):
@@ -95,9 +97,12 @@ class Client(Node):
                 PolygonStamped, f'{ns}/object_polygon', input_qos(10))
             self.pubs[ns, 'mesh'] = self.create_publisher(Mesh, f'{ns}/object_mesh',
                                                           input_qos(10))
-        # Depth 1 latched like the node's output; reliable delivery keeps up with 100 Hz.
+        # The node runs with output_queue_depth STREAM_DEPTH and so do we: with the default
+        # depth 1 a reliable writer overwrites a grasp this process has not taken yet, which
+        # would count our own slowness as the node's loss.
         self.create_subscription(PoseArray, '/bench_plan/grasp_contacts',
-                                 lambda m: self._got('plan', m.header), OUTPUT_QOS)
+                                 lambda m: self._got('plan', m.header),
+                                 output_qos(STREAM_DEPTH))
         self.create_subscription(PolygonStamped, '/bench_echo/echo_polygon',
                                  lambda m: self._got('echo', m.header), input_qos(10))
         self.create_subscription(Mesh, '/bench_echo/echo_mesh',
@@ -219,7 +224,8 @@ def main(argv=None):
         sys.exit('grasp_planner not installed beside this Python: pip install -e .')
     env = os.environ.copy()
     procs = [
-        subprocess.Popen([exe, '--ros-args', '-r', '__ns:=/bench_plan'], env=env),
+        subprocess.Popen([exe, '--ros-args', '-r', '__ns:=/bench_plan', '-p',
+                          f'output_queue_depth:={STREAM_DEPTH}'], env=env),
         subprocess.Popen([sys.executable, os.path.abspath(__file__), '--echo', '--ros-args',
                           '-r', '__ns:=/bench_echo'], env=env),
     ]

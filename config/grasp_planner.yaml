@@ -25,3 +25,5 @@
     marker_scale: 0.0
     # Depth of the keep-last input subscriptions (read-only at run time).
     input_queue_depth: 10
+    # Depth of the latched outputs (read-only): 1 latches the latest grasp only.
+    output_queue_depth: 1

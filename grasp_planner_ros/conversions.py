@@ -85,6 +85,7 @@ PARAMETER_FIELDS = {
     'publish_markers': 'publish_markers',
     'marker_scale': 'marker_scale',
     'input_queue_depth': 'input_queue_depth',
+    'output_queue_depth': 'output_queue_depth',
 }
 
 # Marker ids inside the namespace: fingers 0..k-1, then these (k at most 3).
@@ -122,6 +123,9 @@ class PlannerConfig:
         Marker size in input units (metres); 0 sizes them from the grasp itself.
     input_queue_depth : int
         Depth of the keep-last input subscriptions.
+    output_queue_depth : int
+        Depth of the latched outputs: 1 latches the latest grasp; a deeper history keeps a
+        fast stream reliable for subscribers that fall a few messages behind.
 
     Raises
     ------
@@ -141,6 +145,7 @@ class PlannerConfig:
     publish_markers: bool = True
     marker_scale: float = 0.0
     input_queue_depth: int = 10
+    output_queue_depth: int = 1
 
     def __post_init__(self):
         """Validate and normalise every field."""
@@ -155,6 +160,7 @@ class PlannerConfig:
             raise InvalidParameterError(f'mesh_file must be a string, got {self.mesh_file!r}')
         _check_int('max_vertices', self.max_vertices, 3)
         _check_int('input_queue_depth', self.input_queue_depth, 1)
+        _check_int('output_queue_depth', self.output_queue_depth, 1)
         _check_real('planarity_tolerance', self.planarity_tolerance, upper=1.0)
         _check_real('marker_scale', self.marker_scale)
         if not isinstance(self.publish_markers, bool):

@@ -50,7 +50,7 @@ from .conversions import (config_from_parameters, find_default_config, parameter
                           read_parameter_file)
 from .errors import GraspPlanningError
 
-__all__ = ['GraspPlannerNode', 'OUTPUT_QOS', 'input_qos', 'main', 'NODE_NAME']
+__all__ = ['GraspPlannerNode', 'OUTPUT_QOS', 'input_qos', 'output_qos', 'main', 'NODE_NAME']
 
 NODE_NAME = 'grasp_planner'
 
@@ -62,6 +62,18 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 
 _NO_SHAPE = ('nothing to plan: no shape received on object_mesh or object_polygon '
              'and mesh_file is empty')
+
+
+def output_qos(depth):
+    """
+    Return the output QoS: :data:`OUTPUT_QOS` with keep-last *depth* (1 by default).
+
+    A reliable writer with depth 1 overwrites a grasp not yet acknowledged by a slow reader;
+    pipelines that must see every grasp of a fast stream raise ``output_queue_depth``.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def input_qos(depth):
@@ -119,6 +131,11 @@ def _descriptors():
             description='Depth of the keep-last input subscriptions (messages).',
             read_only=True,
             integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]),
+        'output_queue_depth': ParameterDescriptor(
+            description='Depth of the latched outputs (messages): 1 latches the latest grasp; '
+                        'raise it so subscribers of a fast stream miss none.',
+            read_only=True,
+            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]),
         'default_config_file': ParameterDescriptor(
             description="Parameter file whose values are this node's defaults (found in the "
                         "package share directory or source checkout; '' = built-in "
@@ -165,8 +182,9 @@ class GraspPlannerNode(Node):
         # default group, so neither waits for a long plan of a large mesh.
         self._plan_group = MutuallyExclusiveCallbackGroup()
         self._service_group = MutuallyExclusiveCallbackGroup()
-        self._contacts_pub = self.create_publisher(PoseArray, 'grasp_contacts', OUTPUT_QOS)
-        self._markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', OUTPUT_QOS)
+        out_qos = output_qos(self._config.output_queue_depth)
+        self._contacts_pub = self.create_publisher(PoseArray, 'grasp_contacts', out_qos)
+        self._markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', out_qos)
         depth = self._config.input_queue_depth
         self._mesh_sub = self.create_subscription(
             Mesh, 'object_mesh', self._on_mesh, input_qos(depth),
