@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Benchmark the exact 3-D prism solver against scipy's hull and the O(h^3) enumeration.
+"""
+Benchmark the exact 3-D prism solver against scipy's hull and the O(h^3) enumeration.
 
 Run ``.venv/bin/python benchmarks/bench_spatial.py``; prints a Markdown table and writes it to
 ``benchmarks/results_spatial.md``.
@@ -31,7 +32,7 @@ import trimesh
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from grasp_planner_ros import spatial  # noqa: E402
+from grasp_planner_ros import spatial  # noqa: E402, I100
 
 try:
     from grasp_planner_ros import plan_grasp  # noqa: E402

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Exact maximum circumscribing equilateral prism of a 3-D point set (paper section 5.2).
+"""
+Exact maximum circumscribing equilateral prism of a 3-D point set (paper section 5.2).
 
 The objective is F(R) = sum_k h(R e_k) over R in SO(3), with h(u) = max_v v.u the support
 function of the hull vertices and e_k = (cos 2 pi k/3, sin 2 pi k/3, 0); the outer side of
@@ -27,23 +28,31 @@ M = sum_k v_k e_k^T (3 x 2).  Every P is attained by a frame, so any triple's P 
 
 1. climbs from many frames at once (support vertices for a frame, then the Procrustes frame of
    those vertices; neither step decreases F) to get a good lower bound L;
-2. runs a branch and bound over a fundamental domain of SO(3) modulo the prism's symmetry
-   group D3 (ZYZ Euler angles phi in [-pi, pi], psi in [0, pi/2], theta in [0, 2 pi/3]).  A
-   box of half-widths w moves every face normal by at most d = w_phi + w_psi + w_theta
-   (bi-invariant metric, triangle inequality).  Over a box, each face's support is at most the
+2. runs a branch and bound over axis-angle boxes: cubes of half-width w in the rotation-vector
+   cube [-pi, pi]^3, split into 8 children, and kept only while they may meet the Dirichlet
+   fundamental domain of SO(3) modulo the prism's symmetry group D3 (frames no farther from
+   the identity than any of their D3 images).  The exponential map is 1-Lipschitz for the
+   bi-invariant metric, so every rotation of a box is within d = sqrt(3) w of its centre R0
+   and moves every face normal by at most d.  Over a box, each face's support is at most the
    exact maximum of h over the spherical cap of radius d around the centre normal, measured
    from a per-box origin (F does not depend on the origin because sum_k e_k = 0), and boxes
    whose summed cap maxima fall below L are discarded;
-3. *resolves* a box exactly once, for every face, the vertices that can be the support
-   somewhere in its cap are few: v qualifies only if h(u0) - v.u0 <= |v - v*| chord(d), v* the
-   support at the centre u0.  The maximum of F over the box is then at most the largest P over
-   the candidate triples, and that P is attained, so it updates L and closes the box.
+3. keeps, per box and face, the *candidate* vertices that can be the support somewhere in its
+   cap: v qualifies only if h(u0) - v.u0 <= |v - v*| chord(d), v* the support at the centre
+   u0.  A child box lies inside its parent, so its candidates are a subset of the parent's:
+   children inherit the lists and deep boxes cost O(candidates), not O(h);
+4. *resolves* a box exactly once its candidate sets are small: the maximum of F over the box
+   is then at most the largest P over the candidate triples, and that P is attained, so it
+   updates L and closes the box.
 
-When every box is discarded or resolved, max F = L exactly (the reported ``upper_bound``
-carries only a floating-point rounding slack).  A work budget stops pathological inputs
-(points spread uniformly on a sphere have ~h^1.5 near-tied local maxima); then the upper bound
-is the largest bound of the boxes left open and ``upper_bound > outer_side`` says so.  Small
-hulls are enumerated outright, which is exact by the same exchange of maxima.
+The boxes live on a depth-first stack of groups (each group the children of a few chunks of
+boxes, sharing their parents' candidate lists) and every temporary is chunked, so memory stays
+a small multiple of the hull size.  When every box is discarded or resolved, max F = L exactly
+(the reported ``upper_bound`` carries only a floating-point rounding slack).  A work budget
+stops pathological inputs (points spread uniformly on a sphere have ~h^1.5 near-tied local
+maxima); then the upper bound is the largest parent bound of the boxes left open (at most
+the trivial 3 max |v|) and ``upper_bound > outer_side`` says so.  Small hulls are enumerated
+outright, which is exact by the same exchange of maxima.
 """
 
 from dataclasses import dataclass
@@ -64,13 +73,24 @@ _E2 = np.array([[1.0, 0.0], [-0.5, 0.5 * _SQRT3], [-0.5, -0.5 * _SQRT3]])
 _E2.setflags(write=False)
 
 #: Hulls with at most this many vertices are enumerated (all unordered triples).
-_ENUM_MAX = 36
+_ENUM_MAX = 80
+#: Triples scored per batch by the solver's enumeration (bounds its memory).
+_ENUM_CHUNK = 2048
 #: Largest candidate-triple product for which a box is resolved exactly.
 _RESOLVE_MAX_TRIPLES = 512
-#: Boxes are only tested for resolution once their radius d is below this (radians).
-_RESOLVE_MAX_RADIUS = 0.25
+#: Children inherit candidate lists only when these are at most this fraction of the hull.
+_LIST_MAX_FRACTION = 0.5
+#: A stack group collects the children of this many chunks' worth of boxes before descending.
+_GROUP_CHUNKS = 2
+#: Boxes are tested against the fundamental domain only down to this rotation radius.
+_DOMAIN_MIN_RADIUS = 0.1
+#: Integer type of the stored candidate lists.
+_INDEX = np.int32
 #: Work budget of the branch and bound, in vertex-face evaluations per hull vertex.
 _WORK_PER_VERTEX = 1.0e4
+#: Work of one vertex-face evaluation over a candidate list, and the overhead of one box, in
+#: full vertex-face evaluations.
+_LIST_WORK, _BOX_WORK = 2.5, 200.0
 #: Work budget floor, in vertex-face evaluations.
 _WORK_MIN = 2.0e7
 #: Work budget ceiling, in vertex-face evaluations.
@@ -80,14 +100,17 @@ _ASCENT_WORK, _ASCENT_MIN_STARTS = 2.0e7, 8
 #: Ascent iterations (the alternation stops earlier once no support changes).
 _ASCENT_ITERS = 30
 #: Elements (floats) of one batched work array; bounds peak memory.
-_CHUNK_MIN, _CHUNK_PER_VERTEX, _CHUNK_MAX = 4096, 6, 1 << 18
-#: Initial grid of Euler boxes: phi, psi, theta counts.
+_CHUNK_MIN, _CHUNK_PER_VERTEX, _CHUNK_MAX = 16384, 16, 1 << 15
+#: Boxes per axis of the axis-angle grid whose centres start the ascent.
 _GRID0 = 8
+#: Boxes per axis of the branch and bound's initial axis-angle grid.
+_GRID_BB = 16
 
 
 @dataclass(frozen=True)
 class PrismSolution:
-    """The maximum circumscribing equilateral prism, in the input's frame and units.
+    """
+    The maximum circumscribing equilateral prism, in the input's frame and units.
 
     Attributes
     ----------
@@ -116,7 +139,8 @@ class PrismSolution:
 
 
 def procrustes_value(va, vb, vc):
-    """Return max_R sum_k v_k.(R e_k) for vertex triples, the paper's constant-time check.
+    """
+    Return max_R sum_k v_k.(R e_k) for vertex triples, the paper's constant-time check.
 
     Parameters
     ----------
@@ -175,7 +199,8 @@ def _supports(pts, dirs):
 
 
 def _enumerate_triples(pts, chunk):
-    """Return (best value, (3,) best triple) over all multisets i <= j <= k.
+    """
+    Return (best value, (3,) best triple) over all multisets i <= j <= k.
 
     Repeated vertices count: one vertex may support two faces (a needle's tip).
     """
@@ -197,7 +222,8 @@ def _enumerate_triples(pts, chunk):
 
 
 def prism_enumeration(points):
-    """Return the paper's O(h^3) optimum by enumerating vertex triples (reference oracle).
+    """
+    Return the paper's O(h^3) optimum by enumerating vertex triples (reference oracle).
 
     Every ordered triple (a, b, c) is scored by the closed form sigma_1(M) + sigma_2(M),
     M = v_a e_0^T + v_b e_1^T + v_c e_2^T; the value is symmetric in the order (a mirror frame
@@ -255,92 +281,24 @@ def _ascent(pts, frames):
     return values, triples, frames
 
 
-def _box_bounds(pts, sqn, frames, radius):
-    """Bound F over boxes of rotation radius ``radius`` about the frames (m, 3, 3).
+def _compact(gidx, mask, cnt, sup):
+    """Return (e, 3, K) candidate lists: the masked entries of gidx first, padded with sup."""
+    width = max(1, int(cnt.max()))
+    lists = np.repeat(sup.astype(_INDEX)[:, :, None], width, axis=2)
+    box, face, _ = np.nonzero(mask)
+    rank = np.cumsum(mask, axis=2, dtype=np.int32)[mask] - 1
+    lists[box, face, rank] = gidx[mask]
+    return lists
 
-    Returns (bounds (m,), support indices at the centres (m, 3), centre normals (m, 3, 3)).
+
+def _best_candidate_triple(pts, lists, cnt, prod):
     """
-    h = len(pts)
-    m = len(frames)
-    normals = _face_normals(frames)
-    cd, sd = math.cos(radius), math.sin(radius)
-    bounds = np.empty(m)
-    sup = np.empty((m, 3), dtype=np.intp)
-    step = max(1, _chunk_elems(h) // (3 * h))
-    for lo in range(0, m, step):
-        u = normals[lo:lo + step]                        # (c, 3, 3)
-        c = len(u)
-        s = (pts @ u.reshape(-1, 3).T).reshape(h, c, 3)  # v.u_k
-        i = np.argmax(s, axis=0)                         # (c, 3)
-        sup[lo:lo + c] = i
-        # Per-box origin t: least-squares point of the three support normal lines, which makes
-        # the cap bound second order near a Lemma 3 configuration.
-        vs = pts[i]                                      # (c, 3, 3)
-        proj = vs - np.einsum('cki,cki->ck', vs, u)[:, :, None] * u
-        rhs = proj.sum(axis=1)
-        a = frames[lo:lo + c, :, 2]
-        # (sum_k (I - u_k u_k^T)) t = rhs, with sum_k u_k u_k^T = 1.5 (I - a a^T).
-        t = (rhs - 0.5 * np.einsum('ci,ci->c', a, rhs)[:, None] * a) / 1.5
-        tu = np.einsum('ci,cki->ck', t, u)
-        ww = sqn[:, None] - 2.0 * (pts @ t.T) + np.einsum('ci,ci->c', t, t)[None, :]
-        np.maximum(ww, 0.0, out=ww)
-        wn = np.sqrt(ww)                                 # |v - t|, (h, c)
-        s -= tu[None]                                    # (v - t).u_k
-        perp = ww[:, :, None] - s * s
-        np.maximum(perp, 0.0, out=perp)
-        np.sqrt(perp, out=perp)
-        val = s * cd + perp * sd
-        inside = s >= wn[:, :, None] * cd
-        np.copyto(val, np.broadcast_to(wn[:, :, None], val.shape), where=inside)
-        bounds[lo:lo + c] = val.max(axis=0).sum(axis=1)
-    return bounds, sup, normals
+    Return (max P, triple) over the per-box Cartesian products of candidate lists.
 
-
-def _resolve_boxes(pts, sqn, sup, normals, radius, slack):
-    """Resolve the boxes whose candidate-triple products are small.
-
-    Returns (best P, its triple or None, boolean (m,) mask of the boxes left unresolved, work).
+    lists : (e, 3, K) candidate indices (the first cnt[i, k] of row (i, k) are valid);
+    cnt : (e, 3) their counts; prod : (e,) int, the products of the counts.
     """
-    h = len(pts)
-    m = len(sup)
-    chord = 2.0 * math.sin(0.5 * min(radius, math.pi))
-    hard = np.ones(m, dtype=bool)
-    best, best_t, work = -1.0, None, 0.0
-    step = max(1, _chunk_elems(h) // (3 * h))
-    for lo in range(0, m, step):
-        u = normals[lo:lo + step]
-        c = len(u)
-        vs = pts[sup[lo:lo + step]]                      # (c, 3, 3)
-        s = (pts @ u.reshape(-1, 3).T).reshape(h, c, 3)
-        h0 = np.einsum('cki,cki->ck', vs, u)
-        d2 = (sqn[:, None, None] - 2.0 * (pts @ vs.reshape(-1, 3).T).reshape(h, c, 3)
-              + np.einsum('cki,cki->ck', vs, vs)[None])
-        np.maximum(d2, 0.0, out=d2)
-        np.sqrt(d2, out=d2)
-        d2 *= chord
-        d2 += slack
-        s -= h0[None]
-        s += d2
-        mask = s >= 0.0                                  # h(u0) - v.u0 <= |v - v*| chord + slack
-        cnt = mask.sum(axis=0)                           # (c, 3)
-        prod = cnt.prod(axis=1)
-        easy = prod <= _RESOLVE_MAX_TRIPLES
-        hard[lo:lo + c] = ~easy
-        if not easy.any():
-            continue
-        val, tri = _best_candidate_triple(pts, mask[:, easy], cnt[easy], prod[easy])
-        work += float(prod[easy].sum())
-        if val > best:
-            best, best_t = val, tri
-    return best, best_t, hard, work
-
-
-def _best_candidate_triple(pts, mask, cnt, prod):
-    """Return (max P, triple) over the per-box Cartesian products of candidate sets.
-
-    mask : (h, e, 3) bool candidates; cnt : (e, 3) their counts; prod : (e,) products.
-    """
-    vert = np.nonzero(np.transpose(mask, (1, 2, 0)))[2]   # sorted by box, then face
+    vert = lists[np.arange(lists.shape[2])[None, None, :] < cnt[:, :, None]]
     flat = np.concatenate(([0], np.cumsum(cnt.ravel())))[:-1].reshape(-1, 3)
     total = int(prod.sum())
     owner = np.repeat(np.arange(len(prod)), prod)
@@ -352,7 +310,106 @@ def _best_candidate_triple(pts, mask, cnt, prod):
     ic = vert[flat[owner, 2] + q % n2]
     val = procrustes_value(pts[ia], pts[ib], pts[ic])
     r = int(np.argmax(val))
-    return float(val[r]), np.array([ia[r], ib[r], ic[r]])
+    return float(val[r]), np.array([ia[r], ib[r], ic[r]], dtype=np.intp)
+
+
+def _resolve(pts, lists, cnt, prod, batch):
+    """Return (max P, triple) over the candidate products of boxes, ``batch`` triples a time."""
+    best, best_t = -1.0, None
+    ends = np.cumsum(prod)
+    lo = 0
+    while lo < len(prod):
+        base = ends[lo] - prod[lo]
+        hi = max(lo + 1, int(np.searchsorted(ends, base + batch, side='right')))
+        val, tri = _best_candidate_triple(pts, lists[lo:hi], cnt[lo:hi], prod[lo:hi])
+        if val > best:
+            best, best_t = val, tri
+        lo = hi
+    return best, best_t
+
+
+def _evaluate(cols, sqn, frames, data, radius, slack):
+    """
+    Bound F over boxes and find, per face, the vertices that can be a support in the box.
+
+    The boxes come as (g, q) blocks: ``frames`` (g, q, 3, 3) are their centres and ``data``
+    is None (test all h vertices; q = 1) or (lists (g, 3, K), gathered lists (g, 1, 3, K, 3),
+    squared norms (g, 1, 3, K)): the q = 8 children of parent g share its per-face candidate
+    lists, a superset of the supports anywhere in the parent box.  ``cols`` (3, h) holds the
+    vertex coordinates as rows, ``radius`` the rotation radius d of the boxes.  Returns
+    (bounds (g, q), centre supports (g, q, 3), candidate mask (g, q, 3, K)); at most three
+    float temporaries of the mask's size are live at once.
+    """
+    g, q = frames.shape[:2]
+    u = np.einsum('gqij,kj->gqki', frames[:, :, :, :2], _E2)  # (g, q, 3, 3): u_k
+    if data is None:
+        width = cols.shape[1]
+
+        def dots(w):                                           # v.w for w (g, q, 3 or 1, 3)
+            return (w.reshape(-1, 3) @ cols).reshape(g, q, -1, width)
+        sq = sqn
+    else:
+        lists, gathered, sq = data
+
+        def dots(w):
+            return (gathered @ w[..., None])[..., 0]
+    s = dots(u)                                                # (g, q, 3, K): v.u_k
+    loc = np.argmax(s, axis=3)[..., None]
+    h0 = np.take_along_axis(s, loc, axis=3)                    # (g, q, 3, 1): h(u0)
+    if data is None:
+        sup = loc[..., 0]
+        vs = cols.T[sup]
+    else:
+        sup = lists[np.arange(g)[:, None, None], np.arange(3)[None, None, :], loc[..., 0]]
+        vs = gathered[np.arange(g)[:, None, None], 0, np.arange(3)[None, None, :],
+                      loc[..., 0]]
+    # Per-box origin t: least-squares point of the three support normal lines, which makes
+    # the cap bound second order near a Lemma 3 configuration.
+    rhs = (vs - h0 * u).sum(axis=2)                            # (g, q, 3)
+    a = frames[:, :, :, 2]
+    # (sum_k (I - u_k u_k^T)) t = rhs, with sum_k u_k u_k^T = 1.5 (I - a a^T).
+    t = (rhs - 0.5 * np.einsum('gqi,gqi->gq', a, rhs)[..., None] * a) / 1.5
+    tu = np.einsum('gqi,gqki->gqk', t, u)[..., None]
+    tt = np.einsum('gqi,gqi->gq', t, t)[..., None, None]
+    s -= tu                                                    # (v - t).u_k from here on
+    ww = dots(t[:, :, None, :] if data is None else np.broadcast_to(t[:, :, None, :], u.shape))
+    ww *= -2.0
+    ww += sq
+    ww += tt                                                   # |v - t|^2
+    np.maximum(ww, 0.0, out=ww)
+    # Exact maximum of (v - t).u over the cap of radius d about u_k: |v - t| when v - t is
+    # within d of u_k, else (v - t).u_k cos d + |(v - t) x u_k| sin d.
+    cd, sd = math.cos(radius), math.sin(radius)
+    perp = np.square(s)
+    np.subtract(ww, perp, out=perp)
+    np.maximum(perp, 0.0, out=perp)
+    np.sqrt(perp, out=perp)
+    perp *= sd
+    val = s * cd
+    val += perp
+    del perp
+    np.sqrt(ww, out=ww)
+    inside = s >= ww * cd
+    np.copyto(val, np.broadcast_to(ww, val.shape), where=inside)
+    del inside, ww
+    bounds = val.max(axis=3).sum(axis=2)
+    del val
+    # Candidates: a vertex v that is the support at some u in the cap (|u - u0| <= chord(d))
+    # has (v - v*).u >= 0, so (v - v*).u0 >= -|v - v*| |u - u0|, i.e.
+    #     h(u0) - v.u0 <= |v - v*| chord(d)   (+ rounding slack).
+    # A child box lies inside its parent box, hence its normals inside the parent's caps, so
+    # its supports are among the parent's candidates: children test only those (inheritance).
+    d2 = dots(vs)                                              # v.v*_k
+    d2 *= -2.0
+    d2 += sq
+    d2 += np.einsum('gqki,gqki->gqk', vs, vs)[..., None]       # |v - v*|^2
+    # gap = h(u0) - v.u0 - slack; candidate iff gap <= 0 or |v - v*|^2 chord^2 >= gap^2.
+    np.subtract(h0 - tu - slack, s, out=s)
+    mask = s <= 0.0
+    np.square(s, out=s)
+    d2 *= 4.0 * math.sin(0.5 * min(radius, math.pi)) ** 2
+    mask |= d2 >= s
+    return bounds, sup, mask
 
 
 def _aa_frames(r):
@@ -389,7 +446,8 @@ def _angle_from_trace(tr):
 
 
 def _in_domain(centres, frames, radius):
-    """Return a mask of the boxes that may meet the fundamental domain of SO(3) / D3.
+    """
+    Return a mask of the boxes that may meet the fundamental domain of SO(3) / D3.
 
     The domain is the set of frames no farther from the identity than any of their D3 images
     (a Dirichlet domain, one representative per class).  A box of rotation radius ``radius``
@@ -403,61 +461,166 @@ def _in_domain(centres, frames, radius):
     return (own - other <= 2.0 * radius) & (ang0 - radius <= math.pi)
 
 
+def _grid(count):
+    """Return the centres (m, 3) of the axis-angle grid boxes that meet the domain."""
+    half = math.pi / count
+    axis = -math.pi + half * (2.0 * np.arange(count) + 1.0)
+    cen = np.stack(np.meshgrid(axis, axis, axis, indexing='ij'), axis=-1).reshape(-1, 3)
+    keep = np.zeros(len(cen), dtype=bool)
+    for lo in range(0, len(cen), 512):
+        frames = _aa_frames(cen[lo:lo + 512])
+        keep[lo:lo + 512] = _in_domain(cen[lo:lo + 512], frames, _SQRT3 * half)
+    return cen[keep]
+
+
+def _merge(pieces):
+    """Join child pieces into stack groups: one without lists, one with (padded) lists."""
+    groups = []
+    full = [p for p in pieces if p[0] is None]
+    if full:
+        groups.append((None, None, np.concatenate([p[2] for p in full]),
+                       np.concatenate([p[3] for p in full])))
+    part = [p for p in pieces if p[0] is not None]
+    if part:
+        width = max(p[0].shape[2] for p in part)
+        lists = np.zeros((sum(len(p[0]) for p in part), 3, width), dtype=_INDEX)
+        lo = 0
+        for p in part:
+            lists[lo:lo + len(p[0]), :, :p[0].shape[2]] = p[0]
+            lo += len(p[0])
+        groups.append((lists, np.concatenate([p[1] for p in part]),
+                       np.concatenate([p[2] for p in part]),
+                       np.concatenate([p[3] for p in part])))
+    return groups
+
+
 def _solve(pts, enum_max=_ENUM_MAX):
     """Return (value, upper, triple) of max F for unit-radius points (h, 3)."""
     h = len(pts)
     slack = REL_BOUND_ROUNDING
     if h <= enum_max:
-        value, triple = _enumerate_triples(pts, _chunk_elems(h) * 4)
+        value, triple = _enumerate_triples(pts, _ENUM_CHUNK)
         return value, value, triple
     sqn = np.einsum('ij,ij->i', pts, pts)
-    count = _GRID0
-    half = math.pi / count
-    axis = -math.pi + half * (2.0 * np.arange(count) + 1.0)
-    cen = np.stack(np.meshgrid(axis, axis, axis, indexing='ij'), axis=-1).reshape(-1, 3)
+    cols = np.ascontiguousarray(pts.T)
+    elems = _chunk_elems(h)
+    # The ascent starts from the centres of a coarse grid of boxes meeting the domain.
+    cen = _grid(_GRID0)
     frames = _aa_frames(cen)
-    keep = _in_domain(cen, frames, math.sqrt(3.0) * half)
-    cen, frames = cen[keep], frames[keep]
     # Large hulls climb from an evenly spread subset of the starts only (cost ~ starts * h).
     starts = max(_ASCENT_MIN_STARTS, min(len(frames), int(_ASCENT_WORK // (3 * h))))
     pick = np.linspace(0, len(frames) - 1, starts).round().astype(np.intp)
-    values, triples, _ = _ascent(pts, frames[pick].copy())
+    values, triples, _ = _ascent(pts, frames[pick])
     r = int(np.argmax(values))
     best, best_t = float(values[r]), triples[r].copy()
+    # The branch and bound starts one level finer: coarser cap bounds prune nothing.
+    del cen, frames
+    half = math.pi / _GRID_BB
+    cen = _grid(_GRID_BB)
     budget = min(max(_WORK_MIN, _WORK_PER_VERTEX * h), _WORK_MAX)
+    if 3.0 * h * len(cen) > budget:
+        # The budget cannot bound even the first level: its boxes would stay open with their
+        # parents' trivial bound, so skip the search and report that bound directly.
+        return best, max(best, 3.0), best_t
     work = 0.0
     open_bound = -np.inf
     offs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
-    parent_bound = 3.0       # every support of the unit-radius points is at most 1
-    while len(cen):
-        radius = math.sqrt(3.0) * half
-        if work + 3.0 * h * len(cen) > budget:
-            # Children are bounded by their parents' bounds, already computed.
-            open_bound = min(parent_bound, 3.0)
+    # Depth-first stack of box groups (half-width of the boxes, q, parent candidate lists
+    # (g, 3, K) or None for all vertices, their counts (g, 3), centres (g, 3) and bounds (g,)
+    # of the parents): the q = 8 children of a parent share its lists (q = 1: the initial
+    # grid, whose boxes are the "parents" themselves).  A group holds the children of a few
+    # chunks only, so the live memory is the depth times a few chunks.
+    stack = [(half, 1, None, None, cen, np.full(len(cen), 3.0))]
+    while stack:
+        half, q, plists, pcnt, cen, pb = stack.pop()
+        width = h if plists is None else plists.shape[2]
+        step = max(1, elems // (3 * q * width))
+        radius = _SQRT3 * half
+        pieces, kids, lo = [], 0, 0
+        while lo < len(cen) and kids < _GROUP_CHUNKS * step * q:
+            sl = slice(lo, lo + step)
+            lo += step
+            par = np.flatnonzero(pb[sl] * (1.0 + slack) >= best)
+            if not len(par):
+                continue
+            c_cen, c_pb = cen[sl][par][:, None, :], pb[sl][par]
+            if q == 8:
+                c_cen = c_cen + half * offs[None]
+            frames = _aa_frames(c_cen.reshape(-1, 3))
+            if radius >= _DOMAIN_MIN_RADIUS:
+                valid = _in_domain(c_cen.reshape(-1, 3), frames, radius).reshape(-1, q)
+                keep = np.flatnonzero(valid.any(axis=1))
+                if not len(keep):
+                    continue
+                par, valid, c_cen, c_pb = par[keep], valid[keep], c_cen[keep], c_pb[keep]
+                frames = frames.reshape(-1, q, 3, 3)[keep]
+            else:
+                # Boxes outside the domain are only redundant (their D3 images are searched
+                # too): below this radius the test costs more than it saves.
+                valid = np.ones((len(par), q), dtype=bool)
+                frames = frames.reshape(-1, q, 3, 3)
+            # Gathered candidate lists cost more per element than the full matrix product.
+            per_box = 3.0 * width * (1.0 if plists is None else _LIST_WORK) + _BOX_WORK
+            cost = per_box * valid.sum()
+            if work + cost > budget:
+                # Every box left open is bounded by its parent's bound, already computed.
+                open_bound = max([float(c_pb.max()), float(pb[lo:].max(initial=-1.0))]
+                                 + [float(p[3].max()) for p in pieces]
+                                 + [float(gr[5].max(initial=-1.0)) for gr in stack])
+                stack = []
+                break
+            work += cost
+            if plists is None:
+                data = lists = None
+            else:
+                lists = plists[sl][par]
+                data = (lists, pts[lists][:, None], sqn[lists][:, None])
+            bnd, sup, mask = _evaluate(cols, sqn, frames, data, radius, slack)
+            keep = valid & (bnd * (1.0 + slack) >= best)
+            if lists is not None:
+                # Entries past a parent list's count are padding (copies of its centre support).
+                mask &= (np.arange(width)[None, None, None, :]
+                         < pcnt[sl][par][:, None, :, None])
+            if not keep.any():
+                continue
+            owner = np.nonzero(keep)
+            bnd, sup, mask = bnd[owner], sup[owner], mask[owner]
+            c_cen = c_cen[owner]
+            cnt = mask.sum(axis=2, dtype=_INDEX)
+            gidx = (np.broadcast_to(np.arange(h, dtype=_INDEX), mask.shape) if lists is None
+                    else lists[owner[0]])
+            prod = cnt.prod(axis=1, dtype=np.int64)
+            easy = prod <= _RESOLVE_MAX_TRIPLES
+            if easy.any():
+                e_lists = _compact(gidx[easy], mask[easy], cnt[easy], sup[easy])
+                val, tri = _resolve(pts, e_lists, cnt[easy], prod[easy],
+                                    max(_RESOLVE_MAX_TRIPLES, elems // 16))
+                work += float(prod[easy].sum())
+                if val > best:
+                    best, best_t = val, tri
+            hard = ~easy
+            if not hard.any():
+                continue
+            c_lists = c_cnt = None
+            if cnt[hard].max() <= _LIST_MAX_FRACTION * h:
+                c_cnt = cnt[hard]
+                c_lists = _compact(gidx[hard], mask[hard], c_cnt, sup[hard])
+            pieces.append((c_lists, c_cnt, c_cen[hard], bnd[hard]))
+            kids += 8 * int(hard.sum())
+        if not stack and open_bound > -np.inf:
             break
-        work += 3.0 * h * len(cen)
-        bnd, sup, normals = _box_bounds(pts, sqn, frames, radius)
-        keep = bnd * (1.0 + slack) >= best
-        cen, bnd, sup, normals = cen[keep], bnd[keep], sup[keep], normals[keep]
-        if len(cen) and radius <= _RESOLVE_MAX_RADIUS:
-            work += 3.0 * h * len(cen)
-            val, tri, hard, extra = _resolve_boxes(pts, sqn, sup, normals, radius, slack)
-            work += extra
-            if val > best:
-                best, best_t = val, tri
-            cen, bnd = cen[hard], bnd[hard]
-        if len(cen):
-            parent_bound = float(bnd.max())
-            half *= 0.5
-            cen = (cen[:, None, :] + half * offs[None]).reshape(-1, 3)
-            frames = _aa_frames(cen)
-            keep = _in_domain(cen, frames, math.sqrt(3.0) * half)
-            cen, frames = cen[keep], frames[keep]
-    return best, max(best, open_bound), best_t
+        if lo < len(cen):
+            stack.append((half, q, None if plists is None else plists[lo:],
+                          None if pcnt is None else pcnt[lo:], cen[lo:], pb[lo:]))
+        for gr in _merge(pieces):
+            stack.append((0.5 * half, 8) + gr)
+    # Supports of unit-radius points are at most 1, so 3 bounds F whatever the boxes say.
+    return best, max(best, min(open_bound, 3.0)), best_t
 
 
 def max_circumscribing_prism(points):
-    """Return the exact maximum circumscribing equilateral prism of a 3-D point set.
+    """
+    Return the exact maximum circumscribing equilateral prism of a 3-D point set.
 
     See the module docstring for the method and why it attains the global maximum.
 

@@ -263,3 +263,45 @@ def test_real_meshes(path):
     _check_solution(pts, sol)
     if path.stem in ORACLE_MESHES:
         assert sol.outer_side == pytest.approx(spatial.prism_enumeration(pts)[0], rel=REL_EXACT)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_box_bounds_and_inherited_candidates(seed):
+    # Over random axis-angle boxes, the bound covers F and the candidate lists hold every
+    # support, both for a box and, through the inherited lists, for its children.
+    rng = np.random.default_rng(3000 + seed)
+    pts = _hull(rng.normal(size=(300, 3)) * rng.uniform(0.3, 2.0, 3))
+    pts = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    pts /= np.linalg.norm(pts, axis=1).max()
+    h = len(pts)
+    cols, sqn = np.ascontiguousarray(pts.T), np.einsum('ij,ij->i', pts, pts)
+    half = rng.uniform(0.02, 0.2)
+    cen = rng.uniform(-2.5, 2.5, size=(6, 3))
+    frames = Rotation.from_rotvec(cen).as_matrix()[:, None]
+    bnd, sup, mask = spatial._evaluate(cols, sqn, frames, None, np.sqrt(3) * half, 1e-12)
+    mask = mask[:, 0]
+    cnt = mask.sum(axis=2)
+    gidx = np.broadcast_to(np.arange(h, dtype=np.int32), mask.shape)
+    lists = spatial._compact(gidx, mask, cnt, sup[:, 0])
+    child_frames = np.empty((6, 8, 3, 3))
+    offs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+    child_cen = cen[:, None] + 0.5 * half * offs[None]
+    child_frames[:] = Rotation.from_rotvec(child_cen.reshape(-1, 3)).as_matrix().reshape(
+        6, 8, 3, 3)
+    data = (lists, pts[lists][:, None], sqn[lists][:, None])
+    cb, csup, cmask = spatial._evaluate(cols, sqn, child_frames, data, np.sqrt(3) * half / 2,
+                                        1e-12)
+    cmask &= np.arange(lists.shape[2])[None, None, None] < cnt[:, None, :, None]
+    for b in range(6):
+        for c in range(8):
+            for _ in range(40):
+                r = child_cen[b, c] + rng.uniform(-0.5, 0.5, 3) * half
+                u = (Rotation.from_rotvec(r).as_matrix() @ E.T).T
+                s = pts @ u.T
+                best = s.argmax(axis=0)
+                assert s.max(axis=0).sum() <= bnd[b, 0] * (1 + 1e-12)
+                assert s.max(axis=0).sum() <= cb[b, c] * (1 + 1e-12)
+                for k in range(3):
+                    assert mask[b, k, best[k]]
+                    pos = np.flatnonzero(lists[b, k, :cnt[b, k]] == best[k])
+                    assert len(pos) and cmask[b, c, k, pos[0]]
