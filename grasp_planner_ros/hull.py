@@ -70,11 +70,25 @@ def prefilter(local, radius):
     n, dim = local.shape
     if n < _MIN_FILTER:
         return local
-    dirs = extreme_directions(dim)
-    half = dirs.shape[0] // 2
-    proj = dirs[:half] @ local.T     # (half, n): row-wise reductions are the fast ones
-    idx = np.unique(np.concatenate([proj.argmax(axis=1), proj.argmin(axis=1)]))
-    del proj
+    dirs = extreme_directions(dim)[: 4 if dim == 2 else 13]
+    # Extreme points along +/- each direction, chunk by chunk: (directions, rows) blocks keep
+    # the reductions row-wise (fast) and the temporaries a few megabytes.
+    best_hi = np.full(len(dirs), -np.inf)
+    best_lo = np.full(len(dirs), np.inf)
+    arg_hi = np.zeros(len(dirs), dtype=np.intp)
+    arg_lo = np.zeros(len(dirs), dtype=np.intp)
+    for lo in range(0, n, _CHUNK_ROWS):
+        proj = dirs @ local[lo:lo + _CHUNK_ROWS].T
+        i_hi = proj.argmax(axis=1)
+        i_lo = proj.argmin(axis=1)
+        cols = np.arange(len(dirs))
+        v_hi = proj[cols, i_hi]
+        v_lo = proj[cols, i_lo]
+        better = v_hi > best_hi
+        best_hi[better], arg_hi[better] = v_hi[better], i_hi[better] + lo
+        better = v_lo < best_lo
+        best_lo[better], arg_lo[better] = v_lo[better], i_lo[better] + lo
+    idx = np.unique(np.concatenate([arg_hi, arg_lo]))
     try:
         inner = ConvexHull(local[idx])
     except QhullError:   # flat fan of extremes: no safe filter, keep everything
@@ -82,12 +96,14 @@ def prefilter(local, radius):
     normals = inner.equations[:, :-1]
     offsets = inner.equations[:, -1] + _FILTER_MARGIN * radius
     keep = np.empty(n, dtype=bool)
-    for lo in range(0, n, _CHUNK_ROWS):
-        block = normals @ local[lo:lo + _CHUNK_ROWS].T     # (facets, rows)
+    # Rows per block so that a (facets, rows) block is at most the size of the input.
+    rows = max(_MIN_FILTER, min(_CHUNK_ROWS, (n * dim) // len(normals)))
+    for lo in range(0, n, rows):
+        block = normals @ local[lo:lo + rows].T     # (facets, rows)
         block += offsets[:, None]
-        keep[lo:lo + _CHUNK_ROWS] = block.max(axis=0) >= 0.0
+        keep[lo:lo + rows] = block.max(axis=0) >= 0.0
     keep[idx] = True
-    return local[keep]
+    return local[keep]   # a copy of the survivors only: few, unless all are hull vertices
 
 
 def hull_vertices(local, radius):
