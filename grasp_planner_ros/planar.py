@@ -49,6 +49,9 @@ TWO_PI_3 = 2.0 * np.pi / 3.0
 #: Side of an equilateral triangle per unit of summed support values: s = (2/sqrt3) sum h.
 SIDE_PER_SUPPORT = 2.0 / np.sqrt(3.0)
 
+#: Pieces of the width or triameter function evaluated per vectorised block.
+_PIECE_CHUNK = 1 << 14
+
 
 @dataclass(frozen=True)
 class ChordSolution:
@@ -183,14 +186,17 @@ def max_chord(hull):
     """
     support = _Support(hull)
     lo, hi = _pieces(support.phi, np.pi)
-    mid = 0.5 * (lo + hi)
-    a = support.index(mid)
-    b = support.index(mid + np.pi)
-    d = hull[a] - hull[b]
-    length2 = np.einsum('ij,ij->i', d, d)
-    best = int(np.argmax(length2))
-    return ChordSolution(indices=np.array([a[best], b[best]]),
-                         length=float(np.sqrt(length2[best])))
+    best, best_len2 = None, -1.0
+    for start in range(0, len(lo), _PIECE_CHUNK):   # chunks bound the temporaries' memory
+        mid = 0.5 * (lo[start:start + _PIECE_CHUNK] + hi[start:start + _PIECE_CHUNK])
+        a = support.index(mid)
+        b = support.index(mid + np.pi)
+        d = hull[a] - hull[b]
+        length2 = np.einsum('ij,ij->i', d, d)
+        k = int(np.argmax(length2))
+        if length2[k] > best_len2:
+            best, best_len2 = (a[k], b[k]), float(length2[k])
+    return ChordSolution(indices=np.array(best), length=float(np.sqrt(best_len2)))
 
 
 def max_circumscribing_triangle(hull):
@@ -209,12 +215,30 @@ def max_circumscribing_triangle(hull):
     """
     support = _Support(hull)
     lo, hi = _pieces(support.phi, TWO_PI_3)
-    mid = 0.5 * (lo + hi)
     offsets = np.array([0.0, TWO_PI_3, 2.0 * TWO_PI_3])
-    idx = support.index(mid[:, None] + offsets[None, :])          # (p, 3)
-    z = hull[:, 0] + 1j * hull[:, 1]
     omega = np.exp(1j * offsets)
-    s = (np.conj(z[idx]) * omega[None, :]).sum(axis=1)          # (p,)
+    best = (-np.inf, 0.0, None)
+    for start in range(0, len(lo), _PIECE_CHUNK):   # chunks bound the temporaries' memory
+        value, theta, idx = _best_pieces(hull, support, lo[start:start + _PIECE_CHUNK],
+                                         hi[start:start + _PIECE_CHUNK], offsets, omega)
+        k = int(np.argmax(value))
+        if value[k] > best[0]:
+            best = (float(value[k]), float(theta[k]), idx[k])
+    _, th, indices = best
+    angles = th + offsets
+    directions = np.column_stack([np.cos(angles), np.sin(angles)])
+    # Recompute the side from the chosen contacts in the chosen frame (no cancellation).
+    total = float(np.einsum('ij,ij->', hull[indices], directions))
+    return TriangleSolution(theta=th, directions=directions, indices=np.array(indices),
+                            outer_side=SIDE_PER_SUPPORT * total)
+
+
+def _best_pieces(hull, support, lo, hi, offsets, omega):
+    """Closed-form maximum of the triameter on each piece [lo, hi]: (value, theta, triple)."""
+    mid = 0.5 * (lo + hi)
+    idx = support.index(mid[:, None] + offsets[None, :])          # (p, 3)
+    pts = hull[idx]                                               # (p, 3, 2)
+    s = ((pts[..., 0] - 1j * pts[..., 1]) * omega[None, :]).sum(axis=1)   # sum conj(z) w^k
     mag = np.abs(s)
     arg = np.angle(s)
     # Re(exp(i theta) S) = |S| cos(theta + arg S) peaks at theta = -arg S (mod 2 pi).
@@ -224,12 +248,4 @@ def max_circumscribing_triangle(hull):
     val_hi = mag * np.cos(hi + arg)
     theta = np.where(inside, lo + delta, np.where(val_lo >= val_hi, lo, hi))
     value = np.where(inside, mag, np.maximum(val_lo, val_hi))
-    best = int(np.argmax(value))
-    th = float(theta[best])
-    angles = th + offsets
-    directions = np.column_stack([np.cos(angles), np.sin(angles)])
-    indices = idx[best]
-    # Recompute the side from the chosen contacts in the chosen frame (no cancellation).
-    total = float(np.einsum('ij,ij->', hull[indices], directions))
-    return TriangleSolution(theta=th, directions=directions, indices=np.array(indices),
-                            outer_side=SIDE_PER_SUPPORT * total)
+    return value, theta, idx
