@@ -156,7 +156,9 @@ def procrustes_value(va, vb, vc):
     """
     m1 = va - 0.5 * (vb + vc)
     m2 = (0.5 * _SQRT3) * (vb - vc)
-    cross = np.cross(m1, m2)
+    x1, y1, z1 = m1[..., 0], m1[..., 1], m1[..., 2]
+    x2, y2, z2 = m2[..., 0], m2[..., 1], m2[..., 2]
+    cross = np.stack((y1 * z2 - z1 * y2, z1 * x2 - x1 * z2, x1 * y2 - y1 * x2), axis=-1)
     tr = np.einsum('...i,...i->...', m1, m1) + np.einsum('...i,...i->...', m2, m2)
     det_root = np.sqrt(np.einsum('...i,...i->...', cross, cross))
     return np.sqrt(tr + 2.0 * det_root)
@@ -354,8 +356,10 @@ def _evaluate(cols, sqn, frames, data, radius, slack):
         def dots(w):
             return (gathered @ w[..., None])[..., 0]
     s = dots(u)                                                # (g, q, 3, K): v.u_k
-    loc = np.argmax(s, axis=3)[..., None]
-    h0 = np.take_along_axis(s, loc, axis=3)                    # (g, q, 3, 1): h(u0)
+    flat = s.reshape(-1, s.shape[3])
+    loc = np.argmax(flat, axis=1)
+    h0 = flat[np.arange(len(flat)), loc].reshape(g, q, 3, 1)   # h(u0)
+    loc = loc.reshape(g, q, 3, 1)
     if data is None:
         sup = loc[..., 0]
         vs = cols.T[sup]
@@ -372,24 +376,29 @@ def _evaluate(cols, sqn, frames, data, radius, slack):
     tu = np.einsum('gqi,gqki->gqk', t, u)[..., None]
     tt = np.einsum('gqi,gqi->gq', t, t)[..., None, None]
     s -= tu                                                    # (v - t).u_k from here on
-    ww = dots(t[:, :, None, :] if data is None else np.broadcast_to(t[:, :, None, :], u.shape))
-    ww *= -2.0
+    t2 = -2.0 * t[:, :, None, :]
+    ww = dots(t2 if data is None else np.broadcast_to(t2, u.shape))  # -2 v.t
     ww += sq
     ww += tt                                                   # |v - t|^2
     np.maximum(ww, 0.0, out=ww)
     # Exact maximum of (v - t).u over the cap of radius d about u_k: |v - t| when v - t is
     # within d of u_k, else (v - t).u_k cos d + |(v - t) x u_k| sin d.
+    # Two float temporaries: val goes s^2 -> |(v - t) x u_k|^2 -> the cap maximum.
     cd, sd = math.cos(radius), math.sin(radius)
-    perp = np.square(s)
-    np.subtract(ww, perp, out=perp)
-    np.maximum(perp, 0.0, out=perp)
-    np.sqrt(perp, out=perp)
-    perp *= sd
-    val = s * cd
-    val += perp
-    del perp
+    val = np.square(s)
+    inside = val >= ww * (cd * cd)                             # angle to u_k at most d
+    inside &= s >= 0.0
+    np.subtract(ww, val, out=val)
+    np.maximum(val, 0.0, out=val)
+    np.sqrt(val, out=val)
+    if cd > 0.0:
+        val *= sd / cd
+        val += s
+        val *= cd
+    else:
+        val *= sd
+        val += s * cd
     np.sqrt(ww, out=ww)
-    inside = s >= ww * cd
     np.copyto(val, np.broadcast_to(ww, val.shape), where=inside)
     del inside, ww
     bounds = val.max(axis=3).sum(axis=2)
@@ -399,15 +408,15 @@ def _evaluate(cols, sqn, frames, data, radius, slack):
     #     h(u0) - v.u0 <= |v - v*| chord(d)   (+ rounding slack).
     # A child box lies inside its parent box, hence its normals inside the parent's caps, so
     # its supports are among the parent's candidates: children test only those (inheritance).
-    d2 = dots(vs)                                              # v.v*_k
-    d2 *= -2.0
-    d2 += sq
-    d2 += np.einsum('gqki,gqki->gqk', vs, vs)[..., None]       # |v - v*|^2
-    # gap = h(u0) - v.u0 - slack; candidate iff gap <= 0 or |v - v*|^2 chord^2 >= gap^2.
+    # gap = h(u0) - v.u0 - slack; candidate iff gap <= 0 or |v - v*|^2 chord^2 >= gap^2, the
+    # chord^2 folded into the terms of |v - v*|^2 = |v|^2 - 2 v.v* + |v*|^2.
+    c2 = 4.0 * math.sin(0.5 * min(radius, math.pi)) ** 2
+    d2 = dots(vs * (-2.0 * c2))                                # -2 c2 v.v*_k
+    d2 += c2 * sq
+    d2 += (c2 * np.einsum('gqki,gqki->gqk', vs, vs))[..., None]  # c2 |v - v*|^2
     np.subtract(h0 - tu - slack, s, out=s)
     mask = s <= 0.0
     np.square(s, out=s)
-    d2 *= 4.0 * math.sin(0.5 * min(radius, math.pi)) ** 2
     mask |= d2 >= s
     return bounds, sup, mask
 
@@ -416,13 +425,24 @@ def _aa_frames(r):
     """Return the rotations exp([r]x), (m, 3, 3), of axis-angle vectors r (m, 3) (Rodrigues)."""
     th = np.sqrt(np.einsum('ij,ij->i', r, r))
     safe = np.where(th > 0.0, th, 1.0)
-    k = r / safe[:, None]
-    a = np.sin(th)[:, None, None]
-    b = (1.0 - np.cos(th))[:, None, None]
-    kx = np.zeros((len(r), 3, 3))
-    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
-    kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
-    return np.eye(3)[None] + a * kx + b * (kx @ kx)
+    x, y, z = (r / safe[:, None]).T
+    c = np.cos(th)
+    a = np.sin(th)
+    b = 1.0 - c
+    bx, by = b * x, b * y
+    bxy, bxz, byz = bx * y, bx * z, by * z
+    ax, ay, az = a * x, a * y, a * z
+    out = np.empty((len(r), 3, 3))
+    out[:, 0, 0] = c + bx * x
+    out[:, 0, 1] = bxy - az
+    out[:, 0, 2] = bxz + ay
+    out[:, 1, 0] = bxy + az
+    out[:, 1, 1] = c + by * y
+    out[:, 1, 2] = byz - ax
+    out[:, 2, 0] = bxz - ay
+    out[:, 2, 1] = byz + ax
+    out[:, 2, 2] = c + b * z * z
+    return out
 
 
 def _symmetry_group():
@@ -456,8 +476,8 @@ def _in_domain(centres, frames, radius):
     """
     ang0 = np.sqrt(np.einsum('ij,ij->i', centres, centres))
     own = _angle_from_trace(np.trace(frames, axis1=1, axis2=2))
-    tr = np.einsum('mij,sji->ms', frames, _D3)
-    other = _angle_from_trace(tr).min(axis=1)
+    # The angle decreases with the trace: the closest image has the largest trace.
+    other = _angle_from_trace(np.einsum('mij,sji->ms', frames, _D3).max(axis=1))
     return (own - other <= 2.0 * radius) & (ang0 - radius <= math.pi)
 
 
@@ -471,6 +491,16 @@ def _grid(count):
         frames = _aa_frames(cen[lo:lo + 512])
         keep[lo:lo + 512] = _in_domain(cen[lo:lo + 512], frames, _SQRT3 * half)
     return cen[keep]
+
+
+#: Grid centres of the ascent starts and of the first branch-and-bound level, and the start
+#: frames: fixed, so computed once.
+_GRID0_CEN = _grid(_GRID0)
+_GRID0_FRAMES = _aa_frames(_GRID0_CEN)
+_GRID_BB_CEN = _grid(_GRID_BB)
+for _arr in (_GRID0_CEN, _GRID0_FRAMES, _GRID_BB_CEN):
+    _arr.setflags(write=False)
+del _arr
 
 
 def _merge(pieces):
@@ -505,8 +535,7 @@ def _solve(pts, enum_max=_ENUM_MAX):
     cols = np.ascontiguousarray(pts.T)
     elems = _chunk_elems(h)
     # The ascent starts from the centres of a coarse grid of boxes meeting the domain.
-    cen = _grid(_GRID0)
-    frames = _aa_frames(cen)
+    frames = _GRID0_FRAMES
     # Large hulls climb from an evenly spread subset of the starts only (cost ~ starts * h).
     starts = max(_ASCENT_MIN_STARTS, min(len(frames), int(_ASCENT_WORK // (3 * h))))
     pick = np.linspace(0, len(frames) - 1, starts).round().astype(np.intp)
@@ -514,9 +543,8 @@ def _solve(pts, enum_max=_ENUM_MAX):
     r = int(np.argmax(values))
     best, best_t = float(values[r]), triples[r].copy()
     # The branch and bound starts one level finer: coarser cap bounds prune nothing.
-    del cen, frames
     half = math.pi / _GRID_BB
-    cen = _grid(_GRID_BB)
+    cen = _GRID_BB_CEN
     budget = min(max(_WORK_MIN, _WORK_PER_VERTEX * h), _WORK_MAX)
     if 3.0 * h * len(cen) > budget:
         # The budget cannot bound even the first level: its boxes would stay open with their

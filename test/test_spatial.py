@@ -305,3 +305,17 @@ def test_box_bounds_and_inherited_candidates(seed):
                     assert mask[b, k, best[k]]
                     pos = np.flatnonzero(lists[b, k, :cnt[b, k]] == best[k])
                     assert len(pos) and cmask[b, c, k, pos[0]]
+
+
+def test_aa_frames_match_rotation_vectors():
+    rng = np.random.default_rng(7)
+    r = rng.uniform(-np.pi, np.pi, (500, 3))
+    r[0] = 0.0
+    expected = Rotation.from_rotvec(r).as_matrix()
+    assert np.allclose(spatial._aa_frames(r), expected, atol=1e-13)
+
+
+def test_cached_grids_are_read_only_and_in_domain():
+    for cen in (spatial._GRID0_CEN, spatial._GRID_BB_CEN):
+        assert not cen.flags.writeable
+    assert np.array_equal(spatial._GRID_BB_CEN, spatial._grid(spatial._GRID_BB))
