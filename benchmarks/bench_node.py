@@ -43,7 +43,7 @@ from grasp_planner_ros.conversions import (mesh_from_arrays, plan_from_message, 
 from grasp_planner_ros.node import input_qos, output_qos  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from shape_msgs.msg import Mesh  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
@@ -231,7 +231,9 @@ def main(argv=None):
     ]
     rclpy.init()
     client = Client()
-    executor = MultiThreadedExecutor(num_threads=2)
+    # One thread spinning the client: a multi-threaded executor here fights this process's
+    # publishing loop for the GIL and turns its own delays into the latencies measured.
+    executor = SingleThreadedExecutor()
     executor.add_node(client)
     thread = threading.Thread(target=executor.spin, daemon=True)
     thread.start()

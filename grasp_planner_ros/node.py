@@ -27,6 +27,7 @@ All geometry lives in :mod:`grasp_planner_ros.conversions` and the core; this mo
 wires parameters, QoS and callbacks.
 """
 
+from collections import deque
 import json
 import sys
 import threading
@@ -37,7 +38,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from shape_msgs.msg import Mesh
@@ -59,6 +60,12 @@ NODE_NAME = 'grasp_planner'
 OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+#: Marker in the worker's queue for "re-plan the latest shape with the current parameters".
+_REPLAN = object()
+
+#: Longest wait for the worker to finish its current plan when the node is destroyed (s).
+_WORKER_JOIN_S = 5.0
 
 _NO_SHAPE = ('nothing to plan: no shape received on object_mesh or object_polygon '
              'and mesh_file is empty')
@@ -175,33 +182,35 @@ class GraspPlannerNode(Node):
         self._publish_lock = threading.Lock()  # keeps poses and markers of one plan together
         self._latest = None                    # (topic, msg, header or None)
         self._mesh_cache = (None, None)        # (mesh_file, loaded shape)
-
-        # Concurrency: the node runs under a MultiThreadedExecutor.  Subscriptions and
-        # re-plans share one mutually exclusive group, so messages are planned one at a time
-        # and in order; the service has its own group and the parameter services stay in the
-        # default group, so neither waits for a long plan of a large mesh.
-        self._plan_group = MutuallyExclusiveCallbackGroup()
-        self._service_group = MutuallyExclusiveCallbackGroup()
         out_qos = output_qos(self._config.output_queue_depth)
+
+        # Concurrency: subscription callbacks only queue the message; one worker thread plans
+        # queued messages and re-plans in order and publishes (rclpy publishers are thread
+        # safe).  So planning a large mesh never blocks the executor: ~/plan and the
+        # parameter services stay responsive under any executor, and main() can use the
+        # single-threaded one, which keeps up with a 100 Hz stream where rclpy's
+        # MultiThreadedExecutor dropped a fifth of it on two cores.  ~/plan plans its own
+        # shape in its callback, so it never waits behind the queue.
+        self._service_group = MutuallyExclusiveCallbackGroup()
         self._contacts_pub = self.create_publisher(PoseArray, 'grasp_contacts', out_qos)
         self._markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', out_qos)
         depth = self._config.input_queue_depth
         self._mesh_sub = self.create_subscription(
-            Mesh, 'object_mesh', self._on_mesh, input_qos(depth),
-            callback_group=self._plan_group)
+            Mesh, 'object_mesh', self._on_mesh, input_qos(depth))
         self._polygon_sub = self.create_subscription(
-            PolygonStamped, 'object_polygon', self._on_polygon, input_qos(depth),
-            callback_group=self._plan_group)
+            PolygonStamped, 'object_polygon', self._on_polygon, input_qos(depth))
         self._plan_srv = self.create_service(Trigger, '~/plan', self._on_plan,
                                              callback_group=self._service_group)
-        # Parameter changes re-plan through this guard condition, in the planning group,
-        # so the parameter service returns at once.
-        self._replan = self.create_guard_condition(self._on_replan,
-                                                   callback_group=self._plan_group)
+        self._jobs = deque()                   # (topic, msg, stamp) or _REPLAN, oldest first
+        self._jobs_ready = threading.Condition()
+        self._stopping = False
+        self._worker = threading.Thread(target=self._work, name='grasp_planner_worker',
+                                        daemon=True)
+        self._worker.start()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         if self._config.mesh_file:
-            self._replan.trigger()
+            self._submit(_REPLAN)
 
     @property
     def config(self):
@@ -255,7 +264,7 @@ class GraspPlannerNode(Node):
                 self._markers_pub.publish(MarkerArray(markers=[Marker(
                     header=Header(frame_id=old.mesh_frame_id), ns='grasp',
                     action=Marker.DELETEALL)]))
-        self._replan.trigger()
+        self._submit(_REPLAN)
 
     # -- planning --------------------------------------------------------------------------
 
@@ -270,10 +279,53 @@ class GraspPlannerNode(Node):
     def _receive(self, topic, msg, stamp):
         with self._lock:
             self._latest = (topic, msg, stamp)
-        try:
-            self._plan_and_publish(self._config, topic, msg, stamp)
-        except GraspPlanningError as exc:
-            self.get_logger().warning(f'{topic}: bad shape, nothing published: {exc}')
+        self._submit((topic, msg, stamp))
+
+    def _submit(self, job):
+        """Queue *job* for the worker; drop the oldest message beyond the input depth."""
+        dropped = None
+        with self._jobs_ready:
+            self._jobs.append(job)
+            messages = sum(1 for j in self._jobs if j is not _REPLAN)
+            if messages > self._config.input_queue_depth:
+                for j in self._jobs:
+                    if j is not _REPLAN:
+                        self._jobs.remove(j)
+                        dropped = j[0]
+                        break
+            self._jobs_ready.notify()
+        if dropped is not None:
+            self.get_logger().warning(
+                f'{dropped}: planner behind by more than input_queue_depth='
+                f'{self._config.input_queue_depth} messages, dropped the oldest',
+                throttle_duration_sec=1.0)
+
+    def _work(self):
+        """Worker thread: plan queued messages and re-plans, in order, until destroyed."""
+        while True:
+            with self._jobs_ready:
+                while not self._jobs and not self._stopping:
+                    self._jobs_ready.wait()
+                if self._stopping:
+                    return
+                job = self._jobs.popleft()
+            if job is _REPLAN:
+                self._on_replan()
+                continue
+            topic, msg, stamp = job
+            try:
+                self._plan_and_publish(self._config, topic, msg, stamp)
+            except GraspPlanningError as exc:
+                self.get_logger().warning(f'{topic}: bad shape, nothing published: {exc}')
+
+    def destroy_node(self):
+        """Stop the worker thread, then destroy the node."""
+        with self._jobs_ready:
+            self._stopping = True
+            self._jobs_ready.notify()
+        if self._worker.is_alive() and self._worker is not threading.current_thread():
+            self._worker.join(timeout=_WORKER_JOIN_S)
+        return super().destroy_node()
 
     def _plan_and_publish(self, config, topic, msg, stamp):
         if stamp is None:
@@ -343,8 +395,9 @@ def main(args=None):
     status = 0
     try:
         node = GraspPlannerNode()
-        # Threads: one for planning, one for ~/plan, one for parameter services, one spare.
-        executor = MultiThreadedExecutor(num_threads=4)
+        # Planning runs on the node's worker thread, so one executor thread suffices for the
+        # subscriptions, ~/plan and the parameter services (see GraspPlannerNode.__init__).
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
