@@ -189,8 +189,8 @@ class GraspPlannerNode(Node):
         # safe).  So planning a large mesh never blocks the executor: ~/plan and the
         # parameter services stay responsive under any executor, and main() can use the
         # single-threaded one, which keeps up with a 100 Hz stream where rclpy's
-        # MultiThreadedExecutor dropped a fifth of it on two cores.  ~/plan plans its own
-        # shape in its callback, so it never waits behind the queue.
+        # MultiThreadedExecutor dropped a fifth of it on two cores, with trivial callbacks.
+        # ~/plan plans its own shape in its callback, so it never waits behind the queue.
         self._service_group = MutuallyExclusiveCallbackGroup()
         self._contacts_pub = self.create_publisher(PoseArray, 'grasp_contacts', out_qos)
         self._markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', out_qos)
