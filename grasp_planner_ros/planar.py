@@ -50,7 +50,7 @@ TWO_PI_3 = 2.0 * np.pi / 3.0
 SIDE_PER_SUPPORT = 2.0 / np.sqrt(3.0)
 
 #: Pieces of the width or triameter function evaluated per vectorised block.
-_PIECE_CHUNK = 1 << 14
+_PIECE_CHUNK = 1 << 12
 
 
 @dataclass(frozen=True)
