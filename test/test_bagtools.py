@@ -37,6 +37,7 @@ from grasp_planner_ros.cli import main as cli_main
 from grasp_planner_ros.conversions import (arrays_from_mesh, plan_from_message, PlannerConfig,
                                            points_from_polygon)
 import numpy as np
+from proc_helpers import interrupt
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -185,14 +186,8 @@ LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 
 def stop(proc):
     """SIGINT a subprocess and return (status, stderr)."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        _, err = proc.communicate(timeout=PROCESS_TIMEOUT_S)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        _, err = proc.communicate()
-    return proc.returncode, err
+    status, _, err = interrupt(proc, PROCESS_TIMEOUT_S)
+    return status, err
 
 
 # -- offline ---------------------------------------------------------------------------------

@@ -21,10 +21,10 @@ Slow (tens of seconds), marked ``slow`` but run by default; one build serves eve
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 
+from proc_helpers import interrupt
 import pytest
 
 # ros_helpers sets ROS_DOMAIN_ID and localhost-only discovery on import.
@@ -121,13 +121,8 @@ def test_installed_node_finds_its_config_and_serves(workspace):
         assert json.loads(response.message)['friction'] == FRICTION_IN_WORKSPACE
     finally:
         ros.close()
-        proc.send_signal(signal.SIGINT)
-        try:
-            out, err = proc.communicate(timeout=EXIT_TIMEOUT)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, err = proc.communicate()
-    assert proc.returncode == 0, err
+        code, out, err = interrupt(proc, EXIT_TIMEOUT)
+    assert code == 0, err
     assert 'Traceback' not in out + err
     # The module came from the install space, not from the source checkout.
     assert f'{ws}/install' in values['default_config_file']

@@ -17,7 +17,6 @@
 import itertools
 import json
 import os
-import signal
 import subprocess
 import threading
 
@@ -26,6 +25,7 @@ from grasp_planner_ros.conversions import (grasp_from_poses, mesh_from_arrays, P
                                            polygon_from_points)
 from grasp_planner_ros.node import GraspPlannerNode
 import numpy as np
+from proc_helpers import interrupt
 import pytest
 from rclpy.parameter import Parameter
 # ros_helpers sets ROS_DOMAIN_ID and localhost-only discovery on import, before any
@@ -335,17 +335,6 @@ def _start(args):
                             stderr=subprocess.PIPE, text=True, env=os.environ.copy())
 
 
-def _stop(proc):
-    proc.send_signal(signal.SIGINT)
-    try:
-        out, err = proc.communicate(timeout=EXIT_TIMEOUT)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, err = proc.communicate()
-        raise AssertionError(f'no exit after SIGINT; stderr: {err}')
-    return proc.returncode, out, err
-
-
 def test_executable_with_ros_args(ros, tmp_path):
     ns = unique_namespace('sub')
     params = tmp_path / 'params.yaml'
@@ -375,7 +364,7 @@ def test_executable_with_ros_args(ros, tmp_path):
         probe.mesh_pub.publish(mesh_from_arrays(np.zeros((0, 3)), np.zeros((0, 3))))
         assert probe.wait_for(lambda: 'empty' in probe.plan().message)
     finally:
-        code, out, err = _stop(proc)
+        code, out, err = interrupt(proc, EXIT_TIMEOUT)
     assert code == 0, err
     assert 'Traceback' not in err + out
     assert 'object_mesh' in err + out      # the empty mesh was warned about, naming the topic
