@@ -292,7 +292,8 @@ def _write(rows, sustained, notes):
         'medians over the message count (p90 in brackets), milliseconds.',
         'End-to-end = shape published in this process -> PoseArray received from the node '
         'process.  Core = `plan_grasp` on the array; conversion = `plan_from_message` '
-        '(message -> arrays -> plan -> PoseArray + MarkerArray).  Echo = same message '
+        '(message -> arrays -> plan -> PoseArray; the MarkerArray is built lazily, after '
+        'the node has published the poses).  Echo = same message '
         'through a plain rclpy echo process.  Target: end-to-end <= 1.2 x (core + echo).',
         '',
         '| shape | messages | end-to-end | core | plan_from_message | echo | '

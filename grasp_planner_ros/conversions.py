@@ -28,6 +28,7 @@ The plane normal of a polygon is the normal of its least-squares plane, oriented
 """
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property, partial
 import math
 import os
 import sys
@@ -283,7 +284,8 @@ class PlanOutput:
         One pose per finger (see the module docstring for the convention).
     markers : visualization_msgs.msg.MarkerArray
         DELETEALL, an arrow per finger, the chord or triangle, the grip center and a text.
-        Always built; the node publishes them only when ``publish_markers`` is true.
+        Built on first access (after the node has published the poses, so they are not
+        delayed by it); the node publishes them only when ``publish_markers`` is true.
     grip_normal : (3,) float array, unit, header frame
         The grip-plane normal, the +z axis of every pose.
     planar_result : GraspResult or None
@@ -296,10 +298,15 @@ class PlanOutput:
 
     result: GraspResult
     poses: PoseArray
-    markers: MarkerArray
     grip_normal: np.ndarray
     planar_result: Optional[GraspResult] = None
     plane_axes: Optional[np.ndarray] = field(default=None)
+    marker_builder: Optional[object] = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def markers(self):
+        """Return the MarkerArray (built once, on first access)."""
+        return self.marker_builder()
 
 
 def copy_header(header):
@@ -648,9 +655,10 @@ def output_from_result(result, header, config, grip_normal=None):
     rotations = [finger_frame(n, grip_normal) for n in pushes]
     poses = PoseArray(header=copy_header(header),
                       poses=[pose_from_frame(c, r) for c, r in zip(contacts, rotations)])
-    markers = _markers(result, contacts, rotations, center, grip_normal, header, config)
-    return PlanOutput(result=result, poses=poses, markers=markers,
-                      grip_normal=frozen_array(grip_normal))
+    builder = partial(_markers, result, contacts, rotations, center, grip_normal,
+                      copy_header(header), config)
+    return PlanOutput(result=result, poses=poses, grip_normal=frozen_array(grip_normal),
+                      marker_builder=builder)
 
 
 def _color(rgba):
