@@ -171,20 +171,20 @@ def _latency(client, kind, make_msg, count, is_mesh):
         msg = make_msg(sec)
         # A Mesh has no header (the node stamps it on receipt): match it by arrival count.
         key = ('plan', 'n', client.plan_count + 1) if is_mesh else ('plan', sec, 0)
-        t0 = time.monotonic()
-        client.pubs['/bench_plan', kind].publish(msg)
-        got = client.wait_key(key)
-        if got is None:
-            raise RuntimeError(f'no PoseArray for {kind} #{i}')
-        plan.append((got - t0) * 1e3)
+        plan.append(_round_trip_ms(client, '/bench_plan', kind, msg, key))
         key = ('echo', 'mesh', client.mesh_echo_count + 1) if is_mesh else ('echo', sec, 0)
-        t0 = time.monotonic()
-        client.pubs['/bench_echo', kind].publish(msg)
-        got = client.wait_key(key)
-        if got is None:
-            raise RuntimeError(f'no echo for {kind} #{i}')
-        echo.append((got - t0) * 1e3)
+        echo.append(_round_trip_ms(client, '/bench_echo', kind, msg, key))
     return _stats(plan), _stats(echo)
+
+
+def _round_trip_ms(client, namespace, kind, msg, key):
+    """Publish *msg* to *namespace* and return the ms until *key* arrives."""
+    t0 = time.monotonic()
+    client.pubs[namespace, kind].publish(msg)
+    got = client.wait_key(key)
+    if got is None:
+        raise RuntimeError(f'no reply on {namespace} for {kind} {key}')
+    return (got - t0) * 1e3
 
 
 def _sustained(client, seconds, rate, points):
