@@ -44,6 +44,7 @@ setup(
         'setuptools',
         'numpy>=1.24',
         'scipy>=1.10',
+        'numba>=0.59',
         'trimesh>=4.0',
         'matplotlib>=3.6',
     ],

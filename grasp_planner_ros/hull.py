@@ -31,8 +31,11 @@ __all__ = ['extreme_directions', 'prefilter', 'hull_vertices']
 #: Rows per chunk of the inside test; bounds its temporary memory to a few megabytes.
 _CHUNK_ROWS = 1 << 15
 
-#: Inputs smaller than this skip the pre-filter: qhull alone is faster.
-_MIN_FILTER = 256
+#: Inputs smaller than this skip the pre-filter: qhull alone is faster (2-D, 3-D).
+_MIN_FILTER = {2: 256, 3: 8192}
+#: Rows of the evenly spaced sample that decides whether the filter pays, and the largest
+#: fraction of the sample it may keep for it to run (surface meshes keep most points).
+_SAMPLE_ROWS, _SAMPLE_MAX_KEPT = 1024, 0.25
 
 #: Fraction of the radius by which a point must be inside the filter polytope to be dropped.
 _FILTER_MARGIN = 1e-9
@@ -68,7 +71,7 @@ def prefilter(local, radius):
 
     """
     n, dim = local.shape
-    if n < _MIN_FILTER:
+    if n < _MIN_FILTER[dim]:
         return local
     dirs = extreme_directions(dim)[: 4 if dim == 2 else 13]
     # Extreme points along +/- each direction, chunk by chunk: (directions, rows) blocks keep
@@ -95,9 +98,12 @@ def prefilter(local, radius):
         return local
     normals = inner.equations[:, :-1]
     offsets = inner.equations[:, -1] + _FILTER_MARGIN * radius
+    sample = local[::max(1, n // _SAMPLE_ROWS)]
+    if np.mean((normals @ sample.T + offsets[:, None]).max(axis=0) >= 0.0) > _SAMPLE_MAX_KEPT:
+        return local
     keep = np.empty(n, dtype=bool)
     # Rows per block so that a (facets, rows) block is at most the size of the input.
-    rows = max(_MIN_FILTER, min(_CHUNK_ROWS, (n * dim) // len(normals)))
+    rows = max(_MIN_FILTER[2], min(_CHUNK_ROWS, (n * dim) // len(normals)))
     for lo in range(0, n, rows):
         block = normals @ local[lo:lo + rows].T     # (facets, rows)
         block += offsets[:, None]

@@ -209,7 +209,7 @@ def _plan_spatial(local, centre, fingers, mu, norm, start):
         raise InvalidParameterError(
             'two-finger grasps are planar: a solid needs fingers=3 (section 5)')
     from .spatial import max_circumscribing_prism
-    prism = max_circumscribing_prism(hull)
+    prism = max_circumscribing_prism(hull, distinct=True)
     axis = np.asarray(prism.axis, dtype=np.float64)
     contacts3 = hull[np.asarray(prism.contact_indices)]
     pushes3 = -np.asarray(prism.directions, dtype=np.float64)

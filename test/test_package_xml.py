@@ -48,6 +48,7 @@ ROSDEP = {
     'launch_ros': 'launch_ros',
     'numpy': 'python3-numpy',
     'scipy': 'python3-scipy',
+    'numba': 'python3-numba',
     'trimesh': 'python3-trimesh-pip',
     'matplotlib': 'python3-matplotlib',
     'yaml': 'python3-yaml',

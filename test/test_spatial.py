@@ -265,46 +265,119 @@ def test_real_meshes(path):
         assert sol.outer_side == pytest.approx(spatial.prism_enumeration(pts)[0], rel=REL_EXACT)
 
 
-@pytest.mark.parametrize('seed', range(4))
-def test_box_bounds_and_inherited_candidates(seed):
-    # Over random axis-angle boxes, the bound covers F and the candidate lists hold every
-    # support, both for a box and, through the inherited lists, for its children.
+def _unit_clustered(seed, count=300):
     rng = np.random.default_rng(3000 + seed)
-    pts = _hull(rng.normal(size=(300, 3)) * rng.uniform(0.3, 2.0, 3))
+    pts = _hull(rng.normal(size=(count, 3)) * rng.uniform(0.3, 2.0, 3))
     pts = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     pts /= np.linalg.norm(pts, axis=1).max()
+    order, clusters = spatial._clustered(pts)
+    pts = np.ascontiguousarray(pts[order])
+    return rng, pts, clusters
+
+
+def _in_box(rng, centre, half, count):
+    """Rotations drawn from the axis-angle box of the given centre and half-width."""
+    return [Rotation.from_rotvec(centre + rng.uniform(-1.0, 1.0, 3) * half).as_matrix()
+            for _ in range(count)]
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_clusters_partition_the_points_within_their_radii(seed):
+    _, pts, clusters = _unit_clustered(seed)
+    first, end = clusters[:, 4].astype(int), clusters[:, 5].astype(int)
+    assert first[0] == 0 and end[-1] == len(pts)
+    assert np.array_equal(first[1:], end[:-1])
+    for (cx, cy, cz, rho, lo, hi) in clusters:
+        d = np.linalg.norm(pts[int(lo):int(hi)] - [cx, cy, cz], axis=1)
+        assert np.all(d <= rho)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_box_bounds_and_inherited_candidates(seed):
+    # Over random axis-angle boxes, the root bound (all three of its stages) and a child's
+    # bound from the inherited lists cover F, and the lists hold every support.
+    kern = spatial._kernels()
+    rng, pts, clusters = _unit_clustered(seed)
     h = len(pts)
     cols, sqn = np.ascontiguousarray(pts.T), np.einsum('ij,ij->i', pts, pts)
+    ibuf, work = np.empty(h, dtype=np.int32), np.empty((3, h))
+    flags, tmp = np.empty(h + 3 * len(clusters), dtype=bool), np.empty((6, 4))
+    cnt, sup = np.empty(3, dtype=np.int64), np.empty(3, dtype=np.int64)
     half = rng.uniform(0.02, 0.2)
-    cen = rng.uniform(-2.5, 2.5, size=(6, 3))
-    frames = Rotation.from_rotvec(cen).as_matrix()[:, None]
-    bnd, sup, mask = spatial._evaluate(cols, sqn, frames, None, np.sqrt(3) * half, 1e-12)
-    mask = mask[:, 0]
-    cnt = mask.sum(axis=2)
-    gidx = np.broadcast_to(np.arange(h, dtype=np.int32), mask.shape)
-    lists = spatial._compact(gidx, mask, cnt, sup[:, 0])
-    child_frames = np.empty((6, 8, 3, 3))
-    offs = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
-    child_cen = cen[:, None] + 0.5 * half * offs[None]
-    child_frames[:] = Rotation.from_rotvec(child_cen.reshape(-1, 3)).as_matrix().reshape(
-        6, 8, 3, 3)
-    data = (lists, pts[lists][:, None], sqn[lists][:, None])
-    cb, csup, cmask = spatial._evaluate(cols, sqn, child_frames, data, np.sqrt(3) * half / 2,
-                                        1e-12)
-    cmask &= np.arange(lists.shape[2])[None, None, None] < cnt[:, None, :, None]
-    for b in range(6):
-        for c in range(8):
-            for _ in range(40):
-                r = child_cen[b, c] + rng.uniform(-0.5, 0.5, 3) * half
-                u = (Rotation.from_rotvec(r).as_matrix() @ E.T).T
-                s = pts @ u.T
-                best = s.argmax(axis=0)
-                assert s.max(axis=0).sum() <= bnd[b, 0] * (1 + 1e-12)
-                assert s.max(axis=0).sum() <= cb[b, c] * (1 + 1e-12)
-                for k in range(3):
-                    assert mask[b, k, best[k]]
-                    pos = np.flatnonzero(lists[b, k, :cnt[b, k]] == best[k])
-                    assert len(pos) and cmask[b, c, k, pos[0]]
+    for centre in rng.uniform(-2.5, 2.5, size=(6, 3)):
+        frame = Rotation.from_rotvec(centre).as_matrix()
+        radius = np.sqrt(3) * half
+        pool = np.empty(40 * h, dtype=np.int32)
+        rough = kern.evaluate_root(cols, sqn, ibuf, clusters, frame, radius, 1e-12, np.inf,
+                                   pool, work, flags, cnt, sup, tmp)
+        # A floor between the stages stops at the second (exact, before any list is built).
+        mid = kern.evaluate_root(cols, sqn, ibuf, clusters, frame, radius, 1e-12, rough,
+                                 pool, work, flags, cnt, sup, tmp)
+        exact = kern.evaluate_root(cols, sqn, ibuf, clusters, frame, radius, 1e-12, -np.inf,
+                                   pool, work, flags, cnt, sup, tmp)
+        assert exact <= rough * (1 + 1e-12)
+        assert mid == pytest.approx(exact, rel=1e-12)
+        offs = np.array([0, cnt[0], cnt[0] + cnt[1]])
+        lists = [pool[o:o + c].copy() for o, c in zip(offs, cnt)]
+        child = centre + 0.5 * half * rng.choice([-1.0, 1.0], 3)
+        cframe = Rotation.from_rotvec(child).as_matrix()
+        ccnt = np.empty(3, dtype=np.int64)
+        cb = kern.evaluate_box(cols, sqn, cframe, radius / 2, 1e-12, pool, offs, cnt.copy(),
+                               pool, int(cnt.sum()), work, flags, ccnt, sup, tmp)
+        start = int(cnt.sum())
+        clists, at = [], start
+        for k in range(3):
+            clists.append(pool[at:at + ccnt[k]].copy())
+            at += ccnt[k]
+        for r in _in_box(rng, centre, half, 40):
+            s = pts @ (r @ E.T)
+            assert s.max(axis=0).sum() <= exact * (1 + 1e-12)
+            for k, best in enumerate(s.argmax(axis=0)):
+                assert best in lists[k]
+        for r in _in_box(rng, child, half / 2, 40):
+            s = pts @ (r @ E.T)
+            assert s.max(axis=0).sum() <= cb * (1 + 1e-12)
+            for k, best in enumerate(s.argmax(axis=0)):
+                assert best in clists[k]
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_compiled_procrustes_frame_attains_the_closed_form(seed):
+    kern = spatial._kernels()
+    rng = np.random.default_rng(seed)
+    pts = rng.normal(size=(3, 3))
+    if seed % 4 == 1:
+        pts[2] = pts[1]                         # rank-1 M: two faces on one vertex
+    elif seed % 4 == 2:
+        pts[:] = pts[0]                         # M = 0: every frame attains 0
+    frame = np.empty((3, 3))
+    value = kern.triple_frame(pts, 0, 1, 2, frame)
+    assert value == pytest.approx(float(spatial.procrustes_value(*pts)), rel=1e-12, abs=1e-15)
+    assert np.allclose(frame.T @ frame, np.eye(3), atol=1e-12)
+    assert np.linalg.det(frame) == pytest.approx(1.0, abs=1e-12)
+    got = np.einsum('ki,ki->', pts, (frame @ E.T).T)
+    assert got == pytest.approx(value, rel=1e-12, abs=1e-14)
+
+
+def test_budget_stop_reports_a_valid_upper_bound():
+    # Points on a sphere have many near-tied maxima: a tiny budget stops the search, and the
+    # reported upper bound must still cover the enumeration's optimum.
+    rng = np.random.default_rng(11)
+    pts = rng.normal(size=(150, 3))
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+    exact = spatial.prism_enumeration(pts)[0]
+    budget = (spatial._WORK_PER_VERTEX, spatial._WORK_MIN, spatial._WORK_MAX)
+    try:
+        spatial._WORK_PER_VERTEX = spatial._WORK_MIN = spatial._WORK_MAX = 1.0
+        sol = spatial.max_circumscribing_prism(pts)
+    finally:
+        spatial._WORK_PER_VERTEX, spatial._WORK_MIN, spatial._WORK_MAX = budget
+    assert sol.outer_side <= exact * (1 + REL_EXACT)
+    assert sol.upper_bound >= exact * (1 - REL_EXACT)
+    assert sol.upper_bound > sol.outer_side
+    full = spatial.max_circumscribing_prism(pts)
+    assert full.outer_side == pytest.approx(exact, rel=REL_EXACT)
+    assert full.upper_bound - full.outer_side <= REL_EXACT * full.outer_side
 
 
 def test_aa_frames_match_rotation_vectors():
@@ -316,6 +389,8 @@ def test_aa_frames_match_rotation_vectors():
 
 
 def test_cached_grids_are_read_only_and_in_domain():
-    for cen in (spatial._GRID0_CEN, spatial._GRID_BB_CEN):
-        assert not cen.flags.writeable
-    assert np.array_equal(spatial._GRID_BB_CEN, spatial._grid(spatial._GRID_BB))
+    for arr in (spatial._ROOT_CEN, spatial._ROOT_FRAMES):
+        assert not arr.flags.writeable
+    assert np.array_equal(spatial._ROOT_CEN, spatial._grid(spatial._ROOT_GRID))
+    expected = Rotation.from_rotvec(np.array(spatial._ROOT_CEN)).as_matrix()
+    assert np.allclose(spatial._ROOT_FRAMES, expected)

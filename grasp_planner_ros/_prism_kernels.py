@@ -1,0 +1,645 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Compiled loops of the exact prism solver (numba); the method is documented in ``spatial``.
+
+Every array is allocated by the caller (so that memory stays visible and bounded) and passed
+in; these functions only loop.  Conventions: ``pts`` (h, 3) float64 unit-radius vertices,
+``cols`` = pts.T (contiguous), ``sqn`` (h,) their squared norms, frames (3, 3) rotations
+whose first two columns span the grip plane, face k's outward normal u_k = R e_k with
+e_k = (cos 2 pi k/3, sin 2 pi k/3, 0).
+"""
+
+import math
+
+from numba import njit
+import numpy as np
+
+_SQRT3 = math.sqrt(3.0)
+_EX = (1.0, -0.5, -0.5)
+_EY = (0.0, 0.5 * _SQRT3, -0.5 * _SQRT3)
+
+#: Status codes of :func:`branch_and_bound`.
+DONE, BUDGET, POOL_FULL = 0, 1, 2
+#: Slots of one stack entry in the float record: centre (3), half-width, bound.
+_F_SLOTS = 5
+#: Slots of one stack entry in the int record: list offsets (3), counts (3).
+_I_SLOTS = 6
+
+
+@njit(cache=True, nogil=True)
+def aa_frame(cx, cy, cz, out):
+    """Write exp([c]x), the rotation of axis-angle vector c, into out (3, 3) (Rodrigues)."""
+    th = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if th > 0.0:
+        x, y, z = cx / th, cy / th, cz / th
+    else:
+        x, y, z = 1.0, 0.0, 0.0
+    c = math.cos(th)
+    a = math.sin(th)
+    b = 1.0 - c
+    out[0, 0] = c + b * x * x
+    out[0, 1] = b * x * y - a * z
+    out[0, 2] = b * x * z + a * y
+    out[1, 0] = b * x * y + a * z
+    out[1, 1] = c + b * y * y
+    out[1, 2] = b * y * z - a * x
+    out[2, 0] = b * x * z - a * y
+    out[2, 1] = b * y * z + a * x
+    out[2, 2] = c + b * z * z
+
+
+@njit(cache=True, nogil=True)
+def face_normals(frame, u):
+    """Write u_k = R e_k into the rows of u (3, 3)."""
+    for k in range(3):
+        for i in range(3):
+            u[k, i] = frame[i, 0] * _EX[k] + frame[i, 1] * _EY[k]
+
+
+@njit(cache=True, nogil=True)
+def triple_value(pts, a, b, c):
+    """Return P(a, b, c) = sigma_1(M) + sigma_2(M), M = sum_k v_k e_k^T (vertex indices)."""
+    x1 = pts[a, 0] - 0.5 * (pts[b, 0] + pts[c, 0])
+    y1 = pts[a, 1] - 0.5 * (pts[b, 1] + pts[c, 1])
+    z1 = pts[a, 2] - 0.5 * (pts[b, 2] + pts[c, 2])
+    x2 = 0.5 * _SQRT3 * (pts[b, 0] - pts[c, 0])
+    y2 = 0.5 * _SQRT3 * (pts[b, 1] - pts[c, 1])
+    z2 = 0.5 * _SQRT3 * (pts[b, 2] - pts[c, 2])
+    cx = y1 * z2 - z1 * y2
+    cy = z1 * x2 - x1 * z2
+    cz = x1 * y2 - y1 * x2
+    tr = x1 * x1 + y1 * y1 + z1 * z1 + x2 * x2 + y2 * y2 + z2 * z2
+    return math.sqrt(tr + 2.0 * math.sqrt(cx * cx + cy * cy + cz * cz))
+
+
+@njit(cache=True, nogil=True)
+def triple_frame(pts, a, b, c, out):
+    """
+    Write the Procrustes frame of the triple (a, b, c) into out (3, 3); return P(a, b, c).
+
+    The first two columns are the polar factor U V^T of M (thin SVD in closed form through
+    the 2 x 2 Gram matrix); when M has rank < 2 any completion attains the same value.
+    """
+    m = np.empty((3, 2))
+    for i in range(3):
+        m[i, 0] = pts[a, i] - 0.5 * (pts[b, i] + pts[c, i])
+        m[i, 1] = 0.5 * _SQRT3 * (pts[b, i] - pts[c, i])
+    g11 = m[0, 0] ** 2 + m[1, 0] ** 2 + m[2, 0] ** 2
+    g22 = m[0, 1] ** 2 + m[1, 1] ** 2 + m[2, 1] ** 2
+    g12 = m[0, 0] * m[0, 1] + m[1, 0] * m[1, 1] + m[2, 0] * m[2, 1]
+    # Leading eigenvector of G by the half-angle of the 2 x 2 rotation that diagonalises it.
+    phi = 0.5 * math.atan2(2.0 * g12, g11 - g22)
+    v1x, v1y = math.cos(phi), math.sin(phi)
+    v2x, v2y = -v1y, v1x
+    u1 = np.empty(3)
+    u2 = np.empty(3)
+    for i in range(3):
+        u1[i] = m[i, 0] * v1x + m[i, 1] * v1y
+        u2[i] = m[i, 0] * v2x + m[i, 1] * v2y
+    n1 = math.sqrt(u1[0] ** 2 + u1[1] ** 2 + u1[2] ** 2)
+    if n1 == 0.0:
+        u1[0], u1[1], u1[2] = 1.0, 0.0, 0.0
+    else:
+        for i in range(3):
+            u1[i] /= n1
+    d = u1[0] * u2[0] + u1[1] * u2[1] + u1[2] * u2[2]
+    for i in range(3):
+        u2[i] -= d * u1[i]
+    n2 = math.sqrt(u2[0] ** 2 + u2[1] ** 2 + u2[2] ** 2)
+    if n2 <= 1e-300 or n2 <= 1e-14 * n1:
+        # Rank < 2: any unit vector normal to u1 completes an optimal frame.
+        j = 0 if abs(u1[0]) <= abs(u1[1]) and abs(u1[0]) <= abs(u1[2]) else (
+            1 if abs(u1[1]) <= abs(u1[2]) else 2)
+        u2[0], u2[1], u2[2] = 0.0, 0.0, 0.0
+        u2[j] = 1.0
+        d = u1[j]
+        for i in range(3):
+            u2[i] -= d * u1[i]
+        n2 = math.sqrt(u2[0] ** 2 + u2[1] ** 2 + u2[2] ** 2)
+    for i in range(3):
+        u2[i] /= n2
+    for i in range(3):
+        out[i, 0] = u1[i] * v1x + u2[i] * v2x
+        out[i, 1] = u1[i] * v1y + u2[i] * v2y
+    out[0, 2] = out[1, 0] * out[2, 1] - out[2, 0] * out[1, 1]
+    out[1, 2] = out[2, 0] * out[0, 1] - out[0, 0] * out[2, 1]
+    out[2, 2] = out[0, 0] * out[1, 1] - out[1, 0] * out[0, 1]
+    return triple_value(pts, a, b, c)
+
+
+@njit(cache=True, nogil=True)
+def ascent(pts, cols, clusters, frames, iters, values, triples):
+    """
+    Climb F from each frame (s, 3, 3), in place: support vertices, then Procrustes frame.
+
+    Neither step decreases F; each start stops once its supports repeat.  Writes the local
+    maxima's values (s,) and triples (s, 3).  ``cols`` is pts.T (contiguous), ``clusters``
+    as in :func:`evaluate_root`.
+    """
+    u = np.empty((3, 3))
+    idx = np.empty(3, dtype=np.int64)
+    for s in range(frames.shape[0]):
+        frame = frames[s]
+        triples[s, 0] = triples[s, 1] = triples[s, 2] = -1
+        values[s] = -np.inf
+        for _ in range(iters):
+            face_normals(frame, u)
+            for k in range(3):
+                idx[k] = cluster_support(cols, clusters, u[k])
+            if idx[0] == triples[s, 0] and idx[1] == triples[s, 1] and idx[2] == triples[s, 2]:
+                break
+            triples[s, 0], triples[s, 1], triples[s, 2] = idx[0], idx[1], idx[2]
+            values[s] = triple_frame(pts, idx[0], idx[1], idx[2], frame)
+
+
+@njit(cache=True, nogil=True)
+def enumerate_triples(pts, best_t):
+    """Return max P over all multisets i <= j <= k of vertices; write the argmax to best_t."""
+    h = pts.shape[0]
+    best = -1.0
+    for i in range(h):
+        for j in range(i, h):
+            for k in range(j, h):
+                val = triple_value(pts, i, j, k)
+                if val > best:
+                    best = val
+                    best_t[0], best_t[1], best_t[2] = i, j, k
+    return best
+
+
+@njit(cache=True, nogil=True)
+def in_domain(cx, cy, cz, frame, radius, d3):
+    """
+    Return whether a box may meet the fundamental domain of SO(3) / D3.
+
+    The box holds the rotations within ``radius`` of exp([c]x) = ``frame``; the domain is the
+    set of frames no farther from I than their D3 images.  ``d3`` (5, 3, 3) holds the
+    non-identity elements of D3.
+    """
+    if math.sqrt(cx * cx + cy * cy + cz * cz) - radius > math.pi:
+        return False
+    tr = frame[0, 0] + frame[1, 1] + frame[2, 2]
+    own = math.acos(min(1.0, max(-1.0, 0.5 * (tr - 1.0))))
+    best = -np.inf
+    for s in range(d3.shape[0]):
+        t = 0.0
+        for i in range(3):
+            for j in range(3):
+                t += frame[i, j] * d3[s, j, i]
+        best = max(best, t)
+    other = math.acos(min(1.0, max(-1.0, 0.5 * (best - 1.0))))
+    return own - other <= 2.0 * radius
+
+
+#: Floating-point flags of the vectorised loops: no NaN or infinity occurs there, and
+#: reassociation or contraction changes a result by a few ulp, far below the bounds' rounding
+#: slack (``REL_BOUND_ROUNDING``).  Approximate functions and reciprocals stay off.
+_FAST = {'nnan', 'ninf', 'nsz', 'contract', 'reassoc'}
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _dots(cols, idx, u, out):
+    """Write out[j] = v.u for the vertices v = idx[j] (cols (3, h) holds them as rows)."""
+    x, y, z = cols[0], cols[1], cols[2]
+    ux, uy, uz = u[0], u[1], u[2]
+    for j in range(idx.shape[0]):
+        v = idx[j]
+        out[j] = x[v] * ux + y[v] * uy + z[v] * uz
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _flag(cols, sqn, idx, s, lim, c2, w, flags):
+    """
+    Flag the candidates among the vertices idx: flags[j] iff gap <= 0 or gap^2 <= c2 |v - w|^2.
+
+    gap = lim - s[j] with lim = h(u0) - slack and s[j] = v.u0; c2 is the squared chord of the
+    cap radius; w (4,) the centre support and its squared norm.
+    """
+    x, y, z = cols[0], cols[1], cols[2]
+    w0, w1, w2, w3 = w[0], w[1], w[2], w[3]
+    for j in range(idx.shape[0]):
+        v = idx[j]
+        gap = lim - s[j]
+        d2 = c2 * (sqn[v] - 2.0 * (x[v] * w0 + y[v] * w1 + z[v] * w2) + w3)
+        flags[j] = (gap <= 0.0) | (d2 >= gap * gap)
+
+
+@njit(cache=True, nogil=True)
+def _collect(cols, sqn, idx, s, flags, t, tu, cd, sd, cap, store, dst, write):
+    """
+    Append the flagged vertices to dst from ``write`` and raise ``cap`` to their cap maxima.
+
+    The cap maximum of v - t over the cap of radius d about u0 is |v - t| when v - t is
+    within d of u0, else (v - t).u0 cos d + |(v - t) x u0| sin d; t (4,) is the origin and
+    |t|^2, tu = t.u0, s[j] = v.u0.  Returns (cap, new end); end -1 when dst is full.
+    """
+    x, y, z = cols[0], cols[1], cols[2]
+    cd2 = cd * cd
+    for j in range(idx.shape[0]):
+        if not flags[j]:
+            continue
+        v = idx[j]
+        su = s[j] - tu
+        vt2 = max(sqn[v] - 2.0 * (x[v] * t[0] + y[v] * t[1] + z[v] * t[2]) + t[3], 0.0)
+        if su >= 0.0 and su * su >= vt2 * cd2:
+            val = math.sqrt(vt2)
+        else:
+            val = su * cd + math.sqrt(max(vt2 - su * su, 0.0)) * sd
+        if val > cap:
+            cap = val
+        if store:
+            if write >= dst.shape[0]:
+                return cap, -1
+            dst[write] = v
+        write += 1
+    return cap, write
+
+
+@njit(cache=True, nogil=True)
+def _origin(cols, frame, u, h0, sup, t):
+    """
+    Write into t (4,) the least-squares point of the centre supports' normal lines, and |t|^2.
+
+    Solves (sum_k (I - u_k u_k^T)) t = sum_k (v*_k - h0_k u_k), where
+    sum_k u_k u_k^T = 1.5 (I - a a^T) for the axis a.  F does not depend on the origin
+    (sum_k u_k = 0); this one makes the cap bound second order near a Lemma 3 configuration.
+    """
+    rx = ry = rz = 0.0
+    for k in range(3):
+        v = sup[k]
+        rx += cols[0, v] - h0[k] * u[k, 0]
+        ry += cols[1, v] - h0[k] * u[k, 1]
+        rz += cols[2, v] - h0[k] * u[k, 2]
+    ax, ay, az = frame[0, 2], frame[1, 2], frame[2, 2]
+    ar = 0.5 * (ax * rx + ay * ry + az * rz)
+    t[0], t[1], t[2] = (rx - ar * ax) / 1.5, (ry - ar * ay) / 1.5, (rz - ar * az) / 1.5
+    t[3] = t[0] * t[0] + t[1] * t[1] + t[2] * t[2]
+
+
+@njit(cache=True, nogil=True)
+def evaluate_box(cols, sqn, frame, radius, slack, src, offs, cnts, dst, write, work, flags,
+                 out_cnt, out_sup, tmp):
+    """
+    Bound F over one box and write, per face, the vertices that may be its support there.
+
+    The box holds the rotations within ``radius`` (<= pi / 2) of ``frame``.  Face k's vertices
+    to test are ``src[offs[k]:offs[k] + cnts[k]]``, a superset of the supports anywhere in the
+    box.  A vertex is a candidate when h(u_k) - v.u_k <= |v - v*| chord(radius) + slack (v*
+    the centre support), which every support of a direction in the cap satisfies; so the
+    exact maximum of h over the cap is the largest cap maximum of a candidate.  The bound is
+    the sum over faces of those maxima of (v - t).u, from the per-box origin t of
+    :func:`_origin`.  Candidates go to ``dst`` from ``write`` on (face after face), their
+    counts to out_cnt (3,), the centre supports to out_sup (3,).  ``work`` (3, >= max(cnts))
+    float, ``flags`` (>= max(cnts)) bool and ``tmp`` (6, 4) float are scratch.  Returns the
+    bound, or -1 when ``dst`` is too small.
+    """
+    u, h0, t, w = tmp[0:3, 0:3], tmp[3, 0:3], tmp[4], tmp[5]
+    face_normals(frame, u)
+    for k in range(3):
+        idx = src[offs[k]:offs[k] + cnts[k]]
+        s = work[k, :cnts[k]]
+        _dots(cols, idx, u[k], s)
+        j = np.argmax(s)
+        h0[k] = s[j]
+        out_sup[k] = idx[j]
+    _origin(cols, frame, u, h0, out_sup, t)
+    cd, sd = math.cos(radius), math.sin(radius)
+    chord = 2.0 * math.sin(0.5 * radius)
+    bound = 0.0
+    for k in range(3):
+        uk = u[k]
+        idx = src[offs[k]:offs[k] + cnts[k]]
+        s = work[k, :cnts[k]]
+        v = out_sup[k]
+        w[0], w[1], w[2], w[3] = cols[0, v], cols[1, v], cols[2, v], sqn[v]
+        fl = flags[:cnts[k]]
+        _flag(cols, sqn, idx, s, h0[k] - slack, chord * chord, w, fl)
+        tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
+        start = write
+        cap, write = _collect(cols, sqn, idx, s, fl, t, tu, cd, sd, -np.inf, True, dst, write)
+        if write < 0:
+            return -1.0
+        out_cnt[k] = write - start
+        bound += cap
+    return bound
+
+
+@njit(cache=True, nogil=True)
+def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, dst, work, flags,
+                  out_cnt, out_sup, tmp):
+    """
+    :func:`evaluate_box` over all vertices, skipping whole clusters without candidates.
+
+    The vertices are ordered so that cluster i is the index range
+    clusters[i, 4]:clusters[i, 5]; clusters[i] also holds a centre c (0:3) and a radius rho
+    (3) with |v - c| <= rho for its vertices.  Then v.u <= c.u + rho and
+    |v - v*| <= |c - v*| + rho, so no vertex of the cluster is a candidate when
+    h(u) - slack - c.u - rho > (|c - v*| + rho) chord; and the cap maximum of any of its
+    vertices is at most that of c plus rho.  The sum over faces of the largest such cluster
+    maximum is a first, cheap bound; the exact bound, opening only the clusters that may beat
+    the running maximum, a second.  When one is below ``floor`` it is returned at once (no
+    candidates written; ``floor`` = inf returns the first); otherwise the kept clusters are
+    opened, the candidates written to ``dst`` from 0 (face after face) and the exact bound
+    returned (-1 when ``dst`` is too small).  ``ibuf`` (h,) int32, ``flags`` (h + 3 m,) bool
+    for m clusters and ``tmp`` (6, 4) float are scratch.
+    """
+    nc = clusters.shape[0]
+    u, h0, t, w = tmp[0:3, 0:3], tmp[3, 0:3], tmp[4], tmp[5]
+    face_normals(frame, u)
+    for k in range(3):
+        v = cluster_support(cols, clusters, u[k])
+        out_sup[k] = v
+        h0[k] = cols[0, v] * u[k, 0] + cols[1, v] * u[k, 1] + cols[2, v] * u[k, 2]
+    _origin(cols, frame, u, h0, out_sup, t)
+    cd, sd = math.cos(radius), math.sin(radius)
+    chord = 2.0 * math.sin(0.5 * radius)
+    keep = flags[:3 * nc]
+    ups = work[1, :3 * nc]
+    rough = 0.0
+    for k in range(3):
+        uk = u[k]
+        v = out_sup[k]
+        wx, wy, wz = cols[0, v], cols[1, v], cols[2, v]
+        tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
+        lim = h0[k] - slack
+        top = h0[k] - tu
+        for i in range(nc):
+            cx, cy, cz, rho = clusters[i, 0], clusters[i, 1], clusters[i, 2], clusters[i, 3]
+            cu = cx * uk[0] + cy * uk[1] + cz * uk[2]
+            gap = lim - cu - rho
+            ex, ey, ez = cx - wx, cy - wy, cz - wz
+            ok = gap <= 0.0 or gap <= (math.sqrt(ex * ex + ey * ey + ez * ez) + rho) * chord
+            keep[k * nc + i] = ok
+            up = -np.inf
+            if ok:
+                su = cu - tu
+                dx, dy, dz = cx - t[0], cy - t[1], cz - t[2]
+                ct2 = dx * dx + dy * dy + dz * dz
+                if su >= 0.0 and su * su >= ct2 * cd * cd:
+                    up = math.sqrt(ct2) + rho
+                else:
+                    up = su * cd + math.sqrt(max(ct2 - su * su, 0.0)) * sd + rho
+                top = max(top, up)
+            ups[k * nc + i] = up
+        rough += top
+    if rough < floor:
+        out_cnt[0] = out_cnt[1] = out_cnt[2] = 0
+        return rough
+    if floor > -np.inf:
+        # Exact bound first, opening only the clusters whose upper value beats the running
+        # maximum (the best cluster first): most roots are discarded here, before their
+        # candidate lists are built.
+        exact = 0.0
+        for k in range(3):
+            uk = u[k]
+            tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
+            cap = h0[k] - tu
+            first = np.argmax(ups[k * nc:(k + 1) * nc])
+            for step in range(nc + 1):
+                i = first if step == 0 else step - 1
+                if (step > 0 and i == first) or ups[k * nc + i] <= cap:
+                    continue
+                cap = _cap_range(cols, sqn, int(clusters[i, 4]), int(clusters[i, 5]), uk, t,
+                                 tu, cd, sd, cap)
+            exact += cap
+        if exact < floor:
+            out_cnt[0] = out_cnt[1] = out_cnt[2] = 0
+            return exact
+    bound = 0.0
+    write = 0
+    for k in range(3):
+        uk = u[k]
+        n = 0
+        for i in range(nc):
+            if keep[k * nc + i]:
+                for j in range(int(clusters[i, 4]), int(clusters[i, 5])):
+                    ibuf[n] = j
+                    n += 1
+        v = out_sup[k]
+        w[0], w[1], w[2], w[3] = cols[0, v], cols[1, v], cols[2, v], sqn[v]
+        tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
+        idx = ibuf[:n]
+        s = work[0, :n]
+        fl = flags[3 * nc:3 * nc + n]
+        _dots(cols, idx, uk, s)
+        _flag(cols, sqn, idx, s, h0[k] - slack, chord * chord, w, fl)
+        start = write
+        cap, write = _collect(cols, sqn, idx, s, fl, t, tu, cd, sd, -np.inf, True, dst, write)
+        if write < 0:
+            return -1.0
+        out_cnt[k] = write - start
+        bound += cap
+    return bound
+
+
+@njit(cache=True, nogil=True)
+def _cap_range(cols, sqn, lo, hi, u, t, tu, cd, sd, cap):
+    """Return max(cap, cap maxima of v - t for the vertices lo:hi), as in :func:`_collect`."""
+    x, y, z = cols[0], cols[1], cols[2]
+    cd2 = cd * cd
+    for v in range(lo, hi):
+        su = x[v] * u[0] + y[v] * u[1] + z[v] * u[2] - tu
+        vt2 = max(sqn[v] - 2.0 * (x[v] * t[0] + y[v] * t[1] + z[v] * t[2]) + t[3], 0.0)
+        if su >= 0.0 and su * su >= vt2 * cd2:
+            val = math.sqrt(vt2)
+        else:
+            val = su * cd + math.sqrt(max(vt2 - su * su, 0.0)) * sd
+        if val > cap:
+            cap = val
+    return cap
+
+
+@njit(cache=True, nogil=True)
+def cluster_support(cols, clusters, u):
+    """Return the index of the support vertex of direction u (3,), skipping far clusters."""
+    nc = clusters.shape[0]
+    ux, uy, uz = u[0], u[1], u[2]
+    x, y, z = cols[0], cols[1], cols[2]
+    # Open the cluster with the largest upper value first, then every cluster that may beat it.
+    top, top_up = 0, -np.inf
+    for i in range(nc):
+        up = clusters[i, 0] * ux + clusters[i, 1] * uy + clusters[i, 2] * uz + clusters[i, 3]
+        if up > top_up:
+            top, top_up = i, up
+    best, arg = -np.inf, -1
+    for j in range(int(clusters[top, 4]), int(clusters[top, 5])):
+        s = x[j] * ux + y[j] * uy + z[j] * uz
+        if s > best:
+            best, arg = s, j
+    for i in range(nc):
+        if i == top:
+            continue
+        up = clusters[i, 0] * ux + clusters[i, 1] * uy + clusters[i, 2] * uz + clusters[i, 3]
+        if up <= best:
+            continue
+        for j in range(int(clusters[i, 4]), int(clusters[i, 5])):
+            s = x[j] * ux + y[j] * uy + z[j] * uz
+            if s > best:
+                best, arg = s, j
+    return arg
+
+
+@njit(cache=True, nogil=True)
+def resolve(pts, pool, offs, cnts, best, best_t):
+    """Return max(best, max P over the product of the three lists); update best_t."""
+    for i in range(cnts[0]):
+        a = pool[offs[0] + i]
+        for j in range(cnts[1]):
+            b = pool[offs[1] + j]
+            for k in range(cnts[2]):
+                c = pool[offs[2] + k]
+                val = triple_value(pts, a, b, c)
+                if val > best:
+                    best = val
+                    best_t[0], best_t[1], best_t[2] = a, b, c
+    return best
+
+
+@njit(cache=True, nogil=True)
+def branch_and_bound(pts, cols, sqn, ibuf, clusters, roots, root_half, d3, domain_min, slack,
+                     resolve_max, budget, best, best_t, pool, fstack, istack, scratch, flags,
+                     root_bounds, result):
+    """
+    Depth-first branch and bound over axis-angle boxes; return (status, best).
+
+    ``roots`` (m, 3) are the centres of the initial boxes (half-width ``root_half``), in the
+    axis-angle cube; each box splits into 8 children of half the width.  ``best`` and
+    ``best_t`` (3,) hold a lower bound and its triple on entry and the optimum on exit.
+    Boxes of rotation radius >= ``domain_min`` are skipped when they miss the fundamental
+    domain.  ``pool`` (int32) holds the candidate lists of the open boxes, ``fstack`` (s, 5)
+    and ``istack`` (s, 6) their records.  ``pts`` (h, 3), ``cols`` = pts.T and ``clusters``
+    are as in :func:`evaluate_root`; ``ibuf`` (h,) int32, ``scratch`` (3, h) float, ``flags``
+    (h + 3 clusters,) bool and ``root_bounds`` (m,) are work space.  ``result`` (4,) receives
+    the work done (vertex-face tests) and, when the budget stops the search (status BUDGET)
+    or the pool or stack is full (status POOL_FULL), the largest bound of the boxes left open;
+    then the number of child boxes evaluated and of candidate triples resolved.
+    """
+    frame = np.empty((3, 3))
+    offs = np.empty(3, dtype=np.int64)
+    cnts = np.empty(3, dtype=np.int64)
+    out_cnt = np.empty(3, dtype=np.int64)
+    out_sup = np.empty(3, dtype=np.int64)
+    coffs = np.empty(3, dtype=np.int64)
+    tmp = np.empty((6, 4))
+    m = roots.shape[0]
+    radius0 = _SQRT3 * root_half
+    work = 0.0
+    h = pts.shape[0]
+    # Roots outside the domain are skipped; the others are searched in turn, and only a budget
+    # stop needs the bounds of the roots not searched yet.
+    for r in range(m):
+        aa_frame(roots[r, 0], roots[r, 1], roots[r, 2], frame)
+        inside = radius0 < domain_min or in_domain(roots[r, 0], roots[r, 1], roots[r, 2],
+                                                   frame, radius0, d3)
+        root_bounds[r] = np.inf if inside else -np.inf
+    offsets = ((-1, -1, -1), (-1, -1, 1), (-1, 1, -1), (-1, 1, 1),
+               (1, -1, -1), (1, -1, 1), (1, 1, -1), (1, 1, 1))
+    cap_stack = fstack.shape[0]
+    for r in range(m):
+        if root_bounds[r] < 0.0:
+            continue
+        # The root itself, with lists: it is the only entry on the stack.
+        aa_frame(roots[r, 0], roots[r, 1], roots[r, 2], frame)
+        bnd = evaluate_root(cols, sqn, ibuf, clusters, frame, radius0, slack,
+                            best / (1.0 + slack), pool, scratch, flags, out_cnt, out_sup,
+                            tmp)
+        work += 3.0 * h
+        root_bounds[r] = -np.inf
+        if bnd < 0.0:
+            result[0], result[1] = work, 3.0
+            return POOL_FULL, best
+        if bnd * (1.0 + slack) < best:
+            continue
+        top = 1
+        fstack[0, 0], fstack[0, 1], fstack[0, 2] = roots[r, 0], roots[r, 1], roots[r, 2]
+        fstack[0, 3], fstack[0, 4] = root_half, bnd
+        istack[0, 0], istack[0, 1], istack[0, 2] = 0, out_cnt[0], out_cnt[0] + out_cnt[1]
+        istack[0, 3], istack[0, 4], istack[0, 5] = out_cnt[0], out_cnt[1], out_cnt[2]
+        while top > 0:
+            top -= 1
+            if fstack[top, 4] * (1.0 + slack) < best:
+                continue
+            if work > budget:
+                open_b = fstack[top, 4]
+                for e in range(top):
+                    open_b = max(open_b, fstack[e, 4])
+                for rj in range(r + 1, m):
+                    if root_bounds[rj] > 0.0:
+                        aa_frame(roots[rj, 0], roots[rj, 1], roots[rj, 2], frame)
+                        open_b = max(open_b, evaluate_root(
+                            cols, sqn, ibuf, clusters, frame, radius0, slack, np.inf,
+                            pool, scratch, flags, out_cnt, out_sup, tmp))
+                result[0], result[1] = work, open_b
+                return BUDGET, best
+            for k in range(3):
+                offs[k] = istack[top, k]
+                cnts[k] = istack[top, 3 + k]
+            start = offs[0]
+            write = start + cnts[0] + cnts[1] + cnts[2]
+            # Children overwrite the parent's record: read it first.
+            px, py, pz = fstack[top, 0], fstack[top, 1], fstack[top, 2]
+            half = 0.5 * fstack[top, 3]
+            radius = _SQRT3 * half
+            pushed = 0
+            for c in range(8):
+                cx = px + half * offsets[c][0]
+                cy = py + half * offsets[c][1]
+                cz = pz + half * offsets[c][2]
+                aa_frame(cx, cy, cz, frame)
+                if radius >= domain_min and not in_domain(cx, cy, cz, frame, radius, d3):
+                    continue
+                bnd = evaluate_box(cols, sqn, frame, radius, slack, pool, offs, cnts, pool,
+                                   write, scratch, flags, out_cnt, out_sup, tmp)
+                work += float(cnts[0] + cnts[1] + cnts[2])
+                result[2] += 1.0
+                if bnd < 0.0:
+                    result[0], result[1] = work, 3.0
+                    return POOL_FULL, best
+                if bnd * (1.0 + slack) < best:
+                    continue
+                prod = out_cnt[0] * out_cnt[1] * out_cnt[2]
+                coffs[0], coffs[1] = write, write + out_cnt[0]
+                coffs[2] = coffs[1] + out_cnt[1]
+                if prod <= resolve_max or half < 1e-9:
+                    best = resolve(pts, pool, coffs, out_cnt, best, best_t)
+                    work += float(prod)
+                    result[3] += float(prod)
+                    continue
+                if top + pushed >= cap_stack:
+                    result[0], result[1] = work, 3.0
+                    return POOL_FULL, best
+                e = top + pushed
+                fstack[e, 0], fstack[e, 1], fstack[e, 2] = cx, cy, cz
+                fstack[e, 3], fstack[e, 4] = half, bnd
+                for k in range(3):
+                    istack[e, k] = coffs[k]
+                    istack[e, 3 + k] = out_cnt[k]
+                pushed += 1
+                write = coffs[2] + out_cnt[2]
+            # Move the children's lists down over the parent's (LIFO pool): the parent's lists
+            # sit at the top of the pool, the children's right after them.
+            if pushed:
+                src = istack[top, 0]
+                end = istack[top + pushed - 1, 2] + istack[top + pushed - 1, 5]
+                delta = src - start
+                for p in range(src, end):
+                    pool[p - delta] = pool[p]
+                for e in range(top, top + pushed):
+                    for k in range(3):
+                        istack[e, k] -= delta
+            top += pushed
+    result[0], result[1] = work, best
+    return DONE, best
