@@ -44,13 +44,15 @@ ENUM_CAP_S = 20.0           # run the enumeration in full only below this estima
 SIZES = (1000, 10000, 100000, 1000000)
 
 
-def _median_ms(fn, repeats):
-    times = []
+def _interleaved_ms(fns, repeats):
+    """Return the median ms of each function, timed in alternation (same machine load)."""
+    times = [[] for _ in fns]
     for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(1e3 * (time.perf_counter() - t))
-    return statistics.median(times)
+        for fn, out in zip(fns, times):
+            t = time.perf_counter()
+            fn()
+            out.append(1e3 * (time.perf_counter() - t))
+    return [statistics.median(t) for t in times]
 
 
 def _plan(pts):
@@ -81,10 +83,10 @@ def _enumeration_ms(hv):
 def _row(name, pts, repeats):
     hull = ConvexHull(pts)
     hv = pts[hull.vertices]
-    hull_ms = _median_ms(lambda: ConvexHull(pts), repeats)
-    solve_ms = _median_ms(lambda: spatial.max_circumscribing_prism(hv), repeats)
-    plan_ms = _median_ms(lambda: _plan(pts), repeats)
-    sol = spatial.max_circumscribing_prism(hv)
+    sol = spatial.max_circumscribing_prism(hv, distinct=True)      # also warms the kernels
+    hull_ms, solve_ms, plan_ms = _interleaved_ms(
+        (lambda: ConvexHull(pts), lambda: spatial.max_circumscribing_prism(hv, distinct=True),
+         lambda: _plan(pts)), repeats)
     enum_ms, est = _enumeration_ms(hv)
     tracemalloc.start()
     _plan(pts)
@@ -104,8 +106,9 @@ def main():
     lines = [
         f'# 3-D prism solver benchmark ({plan_note})',
         '',
-        'Times are medians in ms; memory is the tracemalloc peak of one plan divided by the',
-        "input array's bytes; gap = (upper_bound - outer_side) / outer_side.",
+        'Times are medians in ms (hull, solver and plan timed in alternation, so one load);',
+        "memory is the tracemalloc peak of one plan divided by the input array's bytes;",
+        'gap = (upper_bound - outer_side) / outer_side.',
         '',
         '| shape | n | hull vertices | ConvexHull ms | solver ms | plan ms | plan/hull |'
         ' enumeration ms | speed-up | peak mem / input | gap |',

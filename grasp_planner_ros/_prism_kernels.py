@@ -16,10 +16,10 @@
 Compiled loops of the exact prism solver (numba); the method is documented in ``spatial``.
 
 Every array is allocated by the caller (so that memory stays visible and bounded) and passed
-in; these functions only loop.  Conventions: ``pts`` (h, 3) float64 unit-radius vertices,
-``cols`` = pts.T (contiguous), ``sqn`` (h,) their squared norms, frames (3, 3) rotations
-whose first two columns span the grip plane, face k's outward normal u_k = R e_k with
-e_k = (cos 2 pi k/3, sin 2 pi k/3, 0).
+in; these functions only loop.  Conventions: ``cols`` (3, h) float64 holds the unit-radius
+vertices as columns (vertex v is cols[:, v]), ``sqn`` (h,) their squared norms, frames
+(3, 3) rotations whose first two columns span the grip plane, face k's outward normal
+u_k = R e_k with e_k = (cos 2 pi k/3, sin 2 pi k/3, 0).
 """
 
 import math
@@ -33,10 +33,10 @@ _EY = (0.0, 0.5 * _SQRT3, -0.5 * _SQRT3)
 
 #: Status codes of :func:`branch_and_bound`.
 DONE, BUDGET, POOL_FULL = 0, 1, 2
-#: Slots of one stack entry in the float record: centre (3), half-width, bound.
-_F_SLOTS = 5
-#: Slots of one stack entry in the int record: list offsets (3), counts (3).
-_I_SLOTS = 6
+#: Floating-point flags of the vectorised loops: no NaN or infinity occurs there, and
+#: reassociation or contraction changes a result by a few ulp, far below the bounds' rounding
+#: slack (``REL_BOUND_ROUNDING``).  Approximate functions and reciprocals stay off.
+_FAST = {'nnan', 'ninf', 'nsz', 'contract', 'reassoc'}
 
 
 @njit(cache=True, nogil=True)
@@ -70,14 +70,14 @@ def face_normals(frame, u):
 
 
 @njit(cache=True, nogil=True)
-def triple_value(pts, a, b, c):
+def triple_value(cols, a, b, c):
     """Return P(a, b, c) = sigma_1(M) + sigma_2(M), M = sum_k v_k e_k^T (vertex indices)."""
-    x1 = pts[a, 0] - 0.5 * (pts[b, 0] + pts[c, 0])
-    y1 = pts[a, 1] - 0.5 * (pts[b, 1] + pts[c, 1])
-    z1 = pts[a, 2] - 0.5 * (pts[b, 2] + pts[c, 2])
-    x2 = 0.5 * _SQRT3 * (pts[b, 0] - pts[c, 0])
-    y2 = 0.5 * _SQRT3 * (pts[b, 1] - pts[c, 1])
-    z2 = 0.5 * _SQRT3 * (pts[b, 2] - pts[c, 2])
+    x1 = cols[0, a] - 0.5 * (cols[0, b] + cols[0, c])
+    y1 = cols[1, a] - 0.5 * (cols[1, b] + cols[1, c])
+    z1 = cols[2, a] - 0.5 * (cols[2, b] + cols[2, c])
+    x2 = 0.5 * _SQRT3 * (cols[0, b] - cols[0, c])
+    y2 = 0.5 * _SQRT3 * (cols[1, b] - cols[1, c])
+    z2 = 0.5 * _SQRT3 * (cols[2, b] - cols[2, c])
     cx = y1 * z2 - z1 * y2
     cy = z1 * x2 - x1 * z2
     cz = x1 * y2 - y1 * x2
@@ -86,7 +86,7 @@ def triple_value(pts, a, b, c):
 
 
 @njit(cache=True, nogil=True)
-def triple_frame(pts, a, b, c, out):
+def triple_frame(cols, a, b, c, out):
     """
     Write the Procrustes frame of the triple (a, b, c) into out (3, 3); return P(a, b, c).
 
@@ -95,8 +95,8 @@ def triple_frame(pts, a, b, c, out):
     """
     m = np.empty((3, 2))
     for i in range(3):
-        m[i, 0] = pts[a, i] - 0.5 * (pts[b, i] + pts[c, i])
-        m[i, 1] = 0.5 * _SQRT3 * (pts[b, i] - pts[c, i])
+        m[i, 0] = cols[i, a] - 0.5 * (cols[i, b] + cols[i, c])
+        m[i, 1] = 0.5 * _SQRT3 * (cols[i, b] - cols[i, c])
     g11 = m[0, 0] ** 2 + m[1, 0] ** 2 + m[2, 0] ** 2
     g22 = m[0, 1] ** 2 + m[1, 1] ** 2 + m[2, 1] ** 2
     g12 = m[0, 0] * m[0, 1] + m[1, 0] * m[1, 1] + m[2, 0] * m[2, 1]
@@ -137,17 +137,16 @@ def triple_frame(pts, a, b, c, out):
     out[0, 2] = out[1, 0] * out[2, 1] - out[2, 0] * out[1, 1]
     out[1, 2] = out[2, 0] * out[0, 1] - out[0, 0] * out[2, 1]
     out[2, 2] = out[0, 0] * out[1, 1] - out[1, 0] * out[0, 1]
-    return triple_value(pts, a, b, c)
+    return triple_value(cols, a, b, c)
 
 
 @njit(cache=True, nogil=True)
-def ascent(pts, cols, clusters, frames, iters, values, triples):
+def ascent(cols, clusters, frames, iters, values, triples):
     """
     Climb F from each frame (s, 3, 3), in place: support vertices, then Procrustes frame.
 
     Neither step decreases F; each start stops once its supports repeat.  Writes the local
-    maxima's values (s,) and triples (s, 3).  ``cols`` is pts.T (contiguous), ``clusters``
-    as in :func:`evaluate_root`.
+    maxima's values (s,) and triples (s, 3).  ``clusters`` as in :func:`evaluate_root`.
     """
     u = np.empty((3, 3))
     idx = np.empty(3, dtype=np.int64)
@@ -162,22 +161,45 @@ def ascent(pts, cols, clusters, frames, iters, values, triples):
             if idx[0] == triples[s, 0] and idx[1] == triples[s, 1] and idx[2] == triples[s, 2]:
                 break
             triples[s, 0], triples[s, 1], triples[s, 2] = idx[0], idx[1], idx[2]
-            values[s] = triple_frame(pts, idx[0], idx[1], idx[2], frame)
+            values[s] = triple_frame(cols, idx[0], idx[1], idx[2], frame)
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _pair_row(x, y, z, ax, ay, az, bx, by, bz, j, out):
+    """Write P^2 of the triples (i, j, k), k = j..h-1, to out[:h - j] (vectorised)."""
+    r = 0.5 * _SQRT3
+    for k in range(j, x.shape[0]):
+        x1, y1, z1 = ax - 0.5 * x[k], ay - 0.5 * y[k], az - 0.5 * z[k]
+        x2, y2, z2 = bx - r * x[k], by - r * y[k], bz - r * z[k]
+        cx = y1 * z2 - z1 * y2
+        cy = z1 * x2 - x1 * z2
+        cz = x1 * y2 - y1 * x2
+        out[k - j] = (x1 * x1 + y1 * y1 + z1 * z1 + x2 * x2 + y2 * y2 + z2 * z2
+                      + 2.0 * math.sqrt(cx * cx + cy * cy + cz * cz))
 
 
 @njit(cache=True, nogil=True)
-def enumerate_triples(pts, best_t):
-    """Return max P over all multisets i <= j <= k of vertices; write the argmax to best_t."""
-    h = pts.shape[0]
-    best = -1.0
+def enumerate_triples(cols, best_t, row):
+    """
+    Return max P over all multisets i <= j <= k of vertices; write the argmax to best_t.
+
+    P^2 = tr G + 2 sqrt(det G) is compared instead of P (same order); ``row`` (h,) float is
+    scratch.  The winner's P is recomputed by :func:`triple_value`.
+    """
+    h = cols.shape[1]
+    x, y, z = cols[0], cols[1], cols[2]
+    r = 0.5 * _SQRT3
+    best2 = -1.0
     for i in range(h):
         for j in range(i, h):
-            for k in range(j, h):
-                val = triple_value(pts, i, j, k)
-                if val > best:
-                    best = val
-                    best_t[0], best_t[1], best_t[2] = i, j, k
-    return best
+            # M's columns: m1 = v_i - (v_j + v_k) / 2, m2 = (sqrt 3 / 2) (v_j - v_k).
+            _pair_row(x, y, z, x[i] - 0.5 * x[j], y[i] - 0.5 * y[j], z[i] - 0.5 * z[j],
+                      r * x[j], r * y[j], r * z[j], j, row)
+            for k in range(h - j):
+                if row[k] > best2:
+                    best2 = row[k]
+                    best_t[0], best_t[1], best_t[2] = i, j, j + k
+    return triple_value(cols, best_t[0], best_t[1], best_t[2])
 
 
 @njit(cache=True, nogil=True)
@@ -202,12 +224,6 @@ def in_domain(cx, cy, cz, frame, radius, d3):
         best = max(best, t)
     other = math.acos(min(1.0, max(-1.0, 0.5 * (best - 1.0))))
     return own - other <= 2.0 * radius
-
-
-#: Floating-point flags of the vectorised loops: no NaN or infinity occurs there, and
-#: reassociation or contraction changes a result by a few ulp, far below the bounds' rounding
-#: slack (``REL_BOUND_ROUNDING``).  Approximate functions and reciprocals stay off.
-_FAST = {'nnan', 'ninf', 'nsz', 'contract', 'reassoc'}
 
 
 @njit(cache=True, nogil=True, fastmath=_FAST)
@@ -338,8 +354,8 @@ def evaluate_box(cols, sqn, frame, radius, slack, src, offs, cnts, dst, write, w
 
 
 @njit(cache=True, nogil=True)
-def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, dst, work, flags,
-                  out_cnt, out_sup, tmp):
+def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, lists, dst, work,
+                  flags, out_cnt, out_sup, tmp):
     """
     :func:`evaluate_box` over all vertices, skipping whole clusters without candidates.
 
@@ -351,10 +367,11 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, dst, w
     vertices is at most that of c plus rho.  The sum over faces of the largest such cluster
     maximum is a first, cheap bound; the exact bound, opening only the clusters that may beat
     the running maximum, a second.  When one is below ``floor`` it is returned at once (no
-    candidates written; ``floor`` = inf returns the first); otherwise the kept clusters are
-    opened, the candidates written to ``dst`` from 0 (face after face) and the exact bound
-    returned (-1 when ``dst`` is too small).  ``ibuf`` (h,) int32, ``flags`` (h + 3 m,) bool
-    for m clusters and ``tmp`` (6, 4) float are scratch.
+    candidates written; ``floor`` = inf returns the first), and so is the second without
+    ``lists``; otherwise the kept clusters are opened, the candidates written to ``dst`` from
+    0 (face after face) and the exact bound returned (-1 when ``dst`` is too small).  The
+    number of vertex tests made goes to tmp[3, 3].  ``ibuf`` (h,) int32, ``flags``
+    (h + 3 m,) bool for m clusters and ``tmp`` (6, 4) float are scratch.
     """
     nc = clusters.shape[0]
     u, h0, t, w = tmp[0:3, 0:3], tmp[3, 0:3], tmp[4], tmp[5]
@@ -395,15 +412,27 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, dst, w
                 top = max(top, up)
             ups[k * nc + i] = up
         rough += top
+        tmp[5, k] = top
+    tests = 3.0 * nc
+    tmp[3, 3] = tests
     if rough < floor:
         out_cnt[0] = out_cnt[1] = out_cnt[2] = 0
         return rough
-    if floor > -np.inf:
+    if floor > -np.inf or not lists:
         # Exact bound first, opening only the clusters whose upper value beats the running
         # maximum (the best cluster first): most roots are discarded here, before their
         # candidate lists are built.
         exact = 0.0
         for k in range(3):
+            # Exact maxima of the faces done plus the first bounds of the others: stop as soon
+            # as that falls below the floor.
+            partial = exact
+            for j in range(k, 3):
+                partial += tmp[5, j]
+            if k > 0 and lists and partial < floor:
+                tmp[3, 3] = tests
+                out_cnt[0] = out_cnt[1] = out_cnt[2] = 0
+                return partial
             uk = u[k]
             tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
             cap = h0[k] - tu
@@ -414,8 +443,10 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, dst, w
                     continue
                 cap = _cap_range(cols, sqn, int(clusters[i, 4]), int(clusters[i, 5]), uk, t,
                                  tu, cd, sd, cap)
+                tests += clusters[i, 5] - clusters[i, 4]
             exact += cap
-        if exact < floor:
+        tmp[3, 3] = tests
+        if exact < floor or not lists:
             out_cnt[0] = out_cnt[1] = out_cnt[2] = 0
             return exact
     bound = 0.0
@@ -442,6 +473,8 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, dst, w
             return -1.0
         out_cnt[k] = write - start
         bound += cap
+        tests += n
+    tmp[3, 3] = tests
     return bound
 
 
@@ -493,7 +526,7 @@ def cluster_support(cols, clusters, u):
 
 
 @njit(cache=True, nogil=True)
-def resolve(pts, pool, offs, cnts, best, best_t):
+def resolve(cols, pool, offs, cnts, best, best_t):
     """Return max(best, max P over the product of the three lists); update best_t."""
     for i in range(cnts[0]):
         a = pool[offs[0] + i]
@@ -501,7 +534,7 @@ def resolve(pts, pool, offs, cnts, best, best_t):
             b = pool[offs[1] + j]
             for k in range(cnts[2]):
                 c = pool[offs[2] + k]
-                val = triple_value(pts, a, b, c)
+                val = triple_value(cols, a, b, c)
                 if val > best:
                     best = val
                     best_t[0], best_t[1], best_t[2] = a, b, c
@@ -509,19 +542,20 @@ def resolve(pts, pool, offs, cnts, best, best_t):
 
 
 @njit(cache=True, nogil=True)
-def branch_and_bound(pts, cols, sqn, ibuf, clusters, roots, root_half, d3, domain_min, slack,
-                     resolve_max, budget, best, best_t, pool, fstack, istack, scratch, flags,
-                     root_bounds, result):
+def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d3,
+                     domain_min, slack, resolve_max, budget, best, best_t, pool, fstack, istack,
+                     scratch, flags, root_bounds, result):
     """
     Depth-first branch and bound over axis-angle boxes; return (status, best).
 
     ``roots`` (m, 3) are the centres of the initial boxes (half-width ``root_half``), in the
-    axis-angle cube; each box splits into 8 children of half the width.  ``best`` and
+    axis-angle cube, all meeting the fundamental domain, and ``root_frames`` (m, 3, 3) their
+    rotations; each box splits into 8 children of half the width.  ``best`` and
     ``best_t`` (3,) hold a lower bound and its triple on entry and the optimum on exit.
     Boxes of rotation radius >= ``domain_min`` are skipped when they miss the fundamental
     domain.  ``pool`` (int32) holds the candidate lists of the open boxes, ``fstack`` (s, 5)
-    and ``istack`` (s, 6) their records.  ``pts`` (h, 3), ``cols`` = pts.T and ``clusters``
-    are as in :func:`evaluate_root`; ``ibuf`` (h,) int32, ``scratch`` (3, h) float, ``flags``
+    and ``istack`` (s, 6) their records.  ``cols`` and ``clusters`` are as in
+    :func:`evaluate_root`; ``ibuf`` (h,) int32, ``scratch`` (3, h) float, ``flags``
     (h + 3 clusters,) bool and ``root_bounds`` (m,) are work space.  ``result`` (4,) receives
     the work done (vertex-face tests) and, when the budget stops the search (status BUDGET)
     or the pool or stack is full (status POOL_FULL), the largest bound of the boxes left open;
@@ -537,14 +571,8 @@ def branch_and_bound(pts, cols, sqn, ibuf, clusters, roots, root_half, d3, domai
     m = roots.shape[0]
     radius0 = _SQRT3 * root_half
     work = 0.0
-    h = pts.shape[0]
-    # Roots outside the domain are skipped; the others are searched in turn, and only a budget
-    # stop needs the bounds of the roots not searched yet.
-    for r in range(m):
-        aa_frame(roots[r, 0], roots[r, 1], roots[r, 2], frame)
-        inside = radius0 < domain_min or in_domain(roots[r, 0], roots[r, 1], roots[r, 2],
-                                                   frame, radius0, d3)
-        root_bounds[r] = np.inf if inside else -np.inf
+    # The roots are searched in turn; only a budget stop needs the bounds of those left.
+    root_bounds[:] = np.inf
     offsets = ((-1, -1, -1), (-1, -1, 1), (-1, 1, -1), (-1, 1, 1),
                (1, -1, -1), (1, -1, 1), (1, 1, -1), (1, 1, 1))
     cap_stack = fstack.shape[0]
@@ -552,11 +580,10 @@ def branch_and_bound(pts, cols, sqn, ibuf, clusters, roots, root_half, d3, domai
         if root_bounds[r] < 0.0:
             continue
         # The root itself, with lists: it is the only entry on the stack.
-        aa_frame(roots[r, 0], roots[r, 1], roots[r, 2], frame)
-        bnd = evaluate_root(cols, sqn, ibuf, clusters, frame, radius0, slack,
-                            best / (1.0 + slack), pool, scratch, flags, out_cnt, out_sup,
+        bnd = evaluate_root(cols, sqn, ibuf, clusters, root_frames[r], radius0, slack,
+                            best / (1.0 + slack), True, pool, scratch, flags, out_cnt, out_sup,
                             tmp)
-        work += 3.0 * h
+        work += tmp[3, 3]
         root_bounds[r] = -np.inf
         if bnd < 0.0:
             result[0], result[1] = work, 3.0
@@ -578,10 +605,9 @@ def branch_and_bound(pts, cols, sqn, ibuf, clusters, roots, root_half, d3, domai
                     open_b = max(open_b, fstack[e, 4])
                 for rj in range(r + 1, m):
                     if root_bounds[rj] > 0.0:
-                        aa_frame(roots[rj, 0], roots[rj, 1], roots[rj, 2], frame)
                         open_b = max(open_b, evaluate_root(
-                            cols, sqn, ibuf, clusters, frame, radius0, slack, np.inf,
-                            pool, scratch, flags, out_cnt, out_sup, tmp))
+                            cols, sqn, ibuf, clusters, root_frames[rj], radius0, slack, -np.inf,
+                            False, pool, scratch, flags, out_cnt, out_sup, tmp))
                 result[0], result[1] = work, open_b
                 return BUDGET, best
             for k in range(3):
@@ -614,7 +640,7 @@ def branch_and_bound(pts, cols, sqn, ibuf, clusters, roots, root_half, d3, domai
                 coffs[0], coffs[1] = write, write + out_cnt[0]
                 coffs[2] = coffs[1] + out_cnt[1]
                 if prod <= resolve_max or half < 1e-9:
-                    best = resolve(pts, pool, coffs, out_cnt, best, best_t)
+                    best = resolve(cols, pool, coffs, out_cnt, best, best_t)
                     work += float(prod)
                     result[3] += float(prod)
                     continue

@@ -78,8 +78,9 @@ _SIDE_PER_SUPPORT = 2.0 / _SQRT3
 _E2 = np.array([[1.0, 0.0], [-0.5, 0.5 * _SQRT3], [-0.5, -0.5 * _SQRT3]])
 _E2.setflags(write=False)
 
-#: Hulls with at most this many vertices are enumerated (all unordered triples).
-_ENUM_MAX = 24
+#: Hulls with at most this many vertices are enumerated (all unordered triples, compiled):
+#: below it that is faster than the branch and bound.
+_ENUM_MAX = 170
 #: Triples scored per batch by the numpy enumeration (bounds its memory).
 _ENUM_CHUNK = 2048
 #: Largest candidate-triple product for which a box is resolved exactly.
@@ -97,9 +98,9 @@ _ASCENT_WORK, _ASCENT_MIN_STARTS = 5.0e4, 8
 _ASCENT_ITERS = 30
 #: Candidate-list pool: initial entries per hull vertex and floor; it doubles when full, up
 #: to the ceiling per vertex.
-_POOL_PER_VERTEX, _POOL_MIN, _POOL_MAX_PER_VERTEX = 8, 1 << 14, 256
+_POOL_PER_VERTEX, _POOL_MIN, _POOL_MAX_PER_VERTEX = 4, 1 << 10, 256
 #: Capacity of the depth-first stack (open boxes).
-_STACK_MAX = 1024
+_STACK_MAX = 256
 #: Points per cluster (a run of the Morton order) that root boxes and the ascent may skip.
 _CLUSTER = 16
 #: Boxes per axis of the axis-angle grid of root boxes (and ascent starts).
@@ -333,50 +334,57 @@ def _spread_bits(q):
 
 def _clustered(pts):
     """
-    Return (order, clusters): the points' Morton order and its runs of _CLUSTER points.
+    Return (cols, order, clusters): the points in Morton order and its runs of _CLUSTER points.
 
-    clusters (m, 6) rows are (centre x, y, z, radius, first, end) in the reordered points:
-    every point of a run lies within the radius (inflated by a rounding slack) of the centre.
+    cols (3, h) holds pts[order] as columns; clusters (m, 6) rows are (centre x, y, z,
+    radius, first, end) in that order: every point of a run lies within the radius (inflated
+    by a rounding slack) of the centre.  Temporaries are (h,) arrays only.
     """
+    h = len(pts)
     lo = pts.min(axis=0)
     span = max(float((pts.max(axis=0) - lo).max()), 1e-300)
-    q = ((pts - lo) * (1023.0 / span)).astype(np.uint64)
-    code = _spread_bits(q[:, 0]) | (_spread_bits(q[:, 1]) << 1) | (_spread_bits(q[:, 2]) << 2)
+    code = np.zeros(h, dtype=np.uint64)
+    for axis in range(3):
+        q = ((pts[:, axis] - lo[axis]) * (1023.0 / span)).astype(np.uint64)
+        code |= _spread_bits(q) << np.uint64(axis)
     order = np.argsort(code, kind='stable')
-    ordered = pts[order]
-    first = np.arange(0, len(pts), _CLUSTER)
-    end = np.append(first[1:], len(pts))
-    centre = 0.5 * (np.minimum.reduceat(ordered, first) + np.maximum.reduceat(ordered, first))
-    d = ordered - np.repeat(centre, end - first, axis=0)
-    radius = np.sqrt(np.maximum.reduceat(np.einsum('ij,ij->i', d, d), first))
+    del code, q
+    cols = np.ascontiguousarray(pts.T[:, order])
+    first = np.arange(0, h, _CLUSTER)
+    count = np.diff(np.append(first, h))
+    centre = 0.5 * (np.minimum.reduceat(cols, first, axis=1)
+                    + np.maximum.reduceat(cols, first, axis=1))
+    dist2 = np.zeros(h)
+    for axis in range(3):
+        d = cols[axis] - np.repeat(centre[axis], count)
+        dist2 += d * d
     clusters = np.empty((len(first), 6))
-    clusters[:, :3] = centre
-    clusters[:, 3] = radius * (1.0 + REL_BOUND_ROUNDING) + REL_BOUND_ROUNDING
+    clusters[:, :3] = centre.T
+    clusters[:, 3] = np.sqrt(np.maximum.reduceat(dist2, first)) * (1.0 + REL_BOUND_ROUNDING)
+    clusters[:, 3] += REL_BOUND_ROUNDING
     clusters[:, 4] = first
-    clusters[:, 5] = end
-    return order, clusters
+    clusters[:, 5] = first + count
+    return cols, order, clusters
 
 
 def _solve(pts, enum_max=_ENUM_MAX):
     """Return (value, upper, triple) of max F for unit-radius points (h, 3)."""
     kern = _kernels()
-    pts = np.ascontiguousarray(pts, dtype=float)
     h = len(pts)
     best_t = np.zeros(3, dtype=np.int64)
     if h <= enum_max:
-        value = kern.enumerate_triples(pts, best_t)
+        value = kern.enumerate_triples(np.ascontiguousarray(pts.T, dtype=float), best_t,
+                                       np.empty(h))
         return value, value, best_t
-    order, clusters = _clustered(pts)
-    pts = np.ascontiguousarray(pts[order])
-    sqn = np.einsum('ij,ij->i', pts, pts)
+    cols, order, clusters = _clustered(np.asarray(pts, dtype=float))
+    sqn = np.einsum('ij,ij->j', cols, cols)
     # The ascent climbs from an evenly spread subset of the root centres.
     starts = max(_ASCENT_MIN_STARTS, min(len(_ROOT_FRAMES), int(_ASCENT_WORK // (3 * h))))
     pick = np.linspace(0, len(_ROOT_FRAMES) - 1, starts).round().astype(np.intp)
     frames = _ROOT_FRAMES[pick].copy()
     values = np.empty(starts)
     triples = np.empty((starts, 3), dtype=np.int64)
-    cols = np.ascontiguousarray(pts.T)
-    kern.ascent(pts, cols, clusters, frames, _ASCENT_ITERS, values, triples)
+    kern.ascent(cols, clusters, frames, _ASCENT_ITERS, values, triples)
     r = int(np.argmax(values))
     best = float(values[r])
     best_t[:] = triples[r]
@@ -392,7 +400,7 @@ def _solve(pts, enum_max=_ENUM_MAX):
     while True:
         pool = np.empty(pool_size, dtype=_INDEX)
         status, best = kern.branch_and_bound(
-            pts, cols, sqn, ibuf, clusters, _ROOT_CEN, math.pi / _ROOT_GRID, _D3,
+            cols, sqn, ibuf, clusters, _ROOT_CEN, _ROOT_FRAMES, math.pi / _ROOT_GRID, _D3,
             _DOMAIN_MIN_RADIUS, REL_BOUND_ROUNDING, _RESOLVE_MAX_TRIPLES, budget, best, best_t,
             pool, fstack, istack, work, flags, root_bounds, result)
         if status != kern.POOL_FULL or pool_size >= _POOL_MAX_PER_VERTEX * h + _POOL_MIN:
@@ -436,11 +444,11 @@ def max_circumscribing_prism(points, distinct=False):
     if len(pts) < 4:
         raise DegenerateShapeError(f'need at least 4 non-coplanar points, got {len(pts)}')
     centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    local = pts - centre
-    radius = float(np.sqrt(np.einsum('ij,ij->i', local, local).max()))
+    unit = pts - centre
+    radius = float(np.sqrt(np.einsum('ij,ij->i', unit, unit).max()))
     if radius == 0.0:
         raise DegenerateShapeError('points are all identical')
-    unit = local / radius
+    unit /= radius
     if distinct:
         uniq, inverse_first = unit, np.arange(len(unit))
     else:

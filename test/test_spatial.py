@@ -270,9 +270,9 @@ def _unit_clustered(seed, count=300):
     pts = _hull(rng.normal(size=(count, 3)) * rng.uniform(0.3, 2.0, 3))
     pts = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     pts /= np.linalg.norm(pts, axis=1).max()
-    order, clusters = spatial._clustered(pts)
-    pts = np.ascontiguousarray(pts[order])
-    return rng, pts, clusters
+    cols, order, clusters = spatial._clustered(pts)
+    assert np.array_equal(cols, pts[order].T)
+    return rng, np.ascontiguousarray(pts[order]), clusters
 
 
 def _in_box(rng, centre, half, count):
@@ -309,14 +309,18 @@ def test_box_bounds_and_inherited_candidates(seed):
         radius = np.sqrt(3) * half
         pool = np.empty(40 * h, dtype=np.int32)
         rough = kern.evaluate_root(cols, sqn, ibuf, clusters, frame, radius, 1e-12, np.inf,
-                                   pool, work, flags, cnt, sup, tmp)
-        # A floor between the stages stops at the second (exact, before any list is built).
+                                   True, pool, work, flags, cnt, sup, tmp)
+        # A floor at the first bound stops in the second stage (before any list is built),
+        # and without lists the second stage's exact bound is returned.
         mid = kern.evaluate_root(cols, sqn, ibuf, clusters, frame, radius, 1e-12, rough,
-                                 pool, work, flags, cnt, sup, tmp)
+                                 True, pool, work, flags, cnt, sup, tmp)
+        nolists = kern.evaluate_root(cols, sqn, ibuf, clusters, frame, radius, 1e-12, -np.inf,
+                                     False, pool, work, flags, cnt, sup, tmp)
         exact = kern.evaluate_root(cols, sqn, ibuf, clusters, frame, radius, 1e-12, -np.inf,
-                                   pool, work, flags, cnt, sup, tmp)
+                                   True, pool, work, flags, cnt, sup, tmp)
         assert exact <= rough * (1 + 1e-12)
-        assert mid == pytest.approx(exact, rel=1e-12)
+        assert nolists == pytest.approx(exact, rel=1e-12)
+        assert exact * (1 - 1e-12) <= mid <= rough
         offs = np.array([0, cnt[0], cnt[0] + cnt[1]])
         lists = [pool[o:o + c].copy() for o, c in zip(offs, cnt)]
         child = centre + 0.5 * half * rng.choice([-1.0, 1.0], 3)
@@ -351,7 +355,7 @@ def test_compiled_procrustes_frame_attains_the_closed_form(seed):
     elif seed % 4 == 2:
         pts[:] = pts[0]                         # M = 0: every frame attains 0
     frame = np.empty((3, 3))
-    value = kern.triple_frame(pts, 0, 1, 2, frame)
+    value = kern.triple_frame(np.ascontiguousarray(pts.T), 0, 1, 2, frame)
     assert value == pytest.approx(float(spatial.procrustes_value(*pts)), rel=1e-12, abs=1e-15)
     assert np.allclose(frame.T @ frame, np.eye(3), atol=1e-12)
     assert np.linalg.det(frame) == pytest.approx(1.0, abs=1e-12)
