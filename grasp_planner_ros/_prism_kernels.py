@@ -203,6 +203,51 @@ def enumerate_triples(cols, best_t, row):
 
 
 @njit(cache=True, nogil=True)
+def enumerate_pruned(cols, radii, best, best_t, slack, row):
+    """
+    Return max(best, max P over the multisets i <= j <= k) with bound pruning; update best_t.
+
+    ``cols`` (3, h) holds the vertices minus an origin o, ordered by ``radii`` = |v - o|
+    descending; ``best`` is a lower bound (attained).  P does not depend on o, and by the
+    triangle inequality of the nuclear norm P(i, j, k) <= P2(i, j) + r_k <= r_i + r_j + r_k,
+    with P2(i, j) = ||v_i e_0^T + v_j e_1^T||_*.  With the radii sorted, the loops over i and
+    j stop once r_i + 2 r_j cannot reach ``best``, and each row (i, j) scans k only while
+    P2(i, j) + r_k can.  Pruning is strict, with a relative ``slack``, so it never drops a
+    triple that could beat ``best``.  ``row`` (h,) float is scratch.
+    """
+    h = cols.shape[1]
+    x, y, z = cols[0], cols[1], cols[2]
+    r = 0.5 * _SQRT3
+    grow = 1.0 + slack
+    best2 = best * best
+    for i in range(h):
+        if 3.0 * radii[i] * grow < best:
+            break
+        for j in range(i, h):
+            if (radii[i] + 2.0 * radii[j]) * grow < best:
+                break
+            m1x, m1y, m1z = x[i] - 0.5 * x[j], y[i] - 0.5 * y[j], z[i] - 0.5 * z[j]
+            m2x, m2y, m2z = r * x[j], r * y[j], r * z[j]
+            cx = m1y * m2z - m1z * m2y
+            cy = m1z * m2x - m1x * m2z
+            cz = m1x * m2y - m1y * m2x
+            p2 = math.sqrt(m1x * m1x + m1y * m1y + m1z * m1z + m2x * m2x + m2y * m2y
+                           + m2z * m2z + 2.0 * math.sqrt(cx * cx + cy * cy + cz * cz))
+            if (p2 + radii[j]) * grow < best:
+                continue
+            end = j
+            while end < h and (p2 + radii[end]) * grow >= best:
+                end += 1
+            _pair_row(x[:end], y[:end], z[:end], m1x, m1y, m1z, m2x, m2y, m2z, j, row)
+            for k in range(end - j):
+                if row[k] > best2:
+                    best2 = row[k]
+                    best_t[0], best_t[1], best_t[2] = i, j, j + k
+                    best = math.sqrt(best2)
+    return best
+
+
+@njit(cache=True, nogil=True)
 def in_domain(cx, cy, cz, frame, radius, d3):
     """
     Return whether a box may meet the fundamental domain of SO(3) / D3.

@@ -50,6 +50,7 @@ from .conversions import (config_from_parameters, find_default_config, parameter
                           plan_from_message, plan_from_shape, PlannerConfig,
                           read_parameter_file)
 from .errors import GraspPlanningError
+from .spatial import warm_up
 
 __all__ = ['GraspPlannerNode', 'OUTPUT_QOS', 'input_qos', 'output_qos', 'main', 'NODE_NAME']
 
@@ -302,6 +303,11 @@ class GraspPlannerNode(Node):
 
     def _work(self):
         """Worker thread: plan queued messages and re-plans, in order, until destroyed."""
+        # Load the 3-D solver's compiled loops first, so the first solid is not slow.
+        try:
+            warm_up()
+        except Exception as exc:  # noqa: B902 - planar planning still works without them
+            self.get_logger().warning(f'3-D solver warm-up failed: {exc}')
         while True:
             with self._jobs_ready:
                 while not self._jobs and not self._stopping:

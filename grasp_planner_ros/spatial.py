@@ -70,7 +70,8 @@ from .errors import DegenerateShapeError
 from .tolerances import REL_BOUND_ROUNDING, REL_DEGENERATE
 from .validation import as_point_array
 
-__all__ = ['PrismSolution', 'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value']
+__all__ = ['PrismSolution', 'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value',
+           'warm_up']
 
 _SQRT3 = math.sqrt(3.0)
 _SIDE_PER_SUPPORT = 2.0 / _SQRT3
@@ -78,9 +79,11 @@ _SIDE_PER_SUPPORT = 2.0 / _SQRT3
 _E2 = np.array([[1.0, 0.0], [-0.5, 0.5 * _SQRT3], [-0.5, -0.5 * _SQRT3]])
 _E2.setflags(write=False)
 
-#: Hulls with at most this many vertices are enumerated (all unordered triples, compiled):
+#: Hulls with at most this many vertices are enumerated outright (all unordered triples).
+_ENUM_MAX = 40
+#: Hulls with at most this many vertices are enumerated with bound pruning after the ascent:
 #: below it that is faster than the branch and bound.
-_ENUM_MAX = 170
+_PRUNED_MAX = 300
 #: Triples scored per batch by the numpy enumeration (bounds its memory).
 _ENUM_CHUNK = 2048
 #: Largest candidate-triple product for which a box is resolved exactly.
@@ -89,9 +92,9 @@ _RESOLVE_MAX_TRIPLES = 4096
 _DOMAIN_MIN_RADIUS = 0.1
 #: Integer type of the stored candidate lists.
 _INDEX = np.int32
-#: Work budget of the branch and bound, in vertex-face tests per hull vertex, its floor and
-#: its ceiling (only inputs with very many near-tied maxima reach it).
-_WORK_PER_VERTEX, _WORK_MIN, _WORK_MAX = 3.0e4, 3.0e7, 3.0e8
+#: Work budget of the branch and bound, in vertex-face tests and candidate triples (about a
+#: third of a second): only inputs with vast numbers of near-tied maxima reach it.
+_WORK_BUDGET = 3.0e7
 #: Ascent: vertex-face tests that set the number of starts, and its floor.
 _ASCENT_WORK, _ASCENT_MIN_STARTS = 5.0e4, 8
 #: Ascent iterations (the alternation stops earlier once no support changes).
@@ -367,7 +370,21 @@ def _clustered(pts):
     return cols, order, clusters
 
 
-def _solve(pts, enum_max=_ENUM_MAX):
+def _meeting_point(cols, triple, frame):
+    """
+    Return the least-squares meeting point of the normal lines of a triple's faces.
+
+    The lines pass through the contacts cols[:, triple] along u_k = R e_k; the point lies in
+    the contacts' mean plane normal to the axis (the system is singular along it).
+    """
+    u = _face_normals(frame[None])[0]
+    v = cols[:, triple].T
+    rhs = (v - np.einsum('ki,ki->k', v, u)[:, None] * u).sum(axis=0)
+    a = frame[:, 2]
+    return (rhs - 0.5 * (a @ rhs) * a) / 1.5
+
+
+def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
     """Return (value, upper, triple) of max F for unit-radius points (h, 3)."""
     kern = _kernels()
     h = len(pts)
@@ -388,7 +405,20 @@ def _solve(pts, enum_max=_ENUM_MAX):
     r = int(np.argmax(values))
     best = float(values[r])
     best_t[:] = triples[r]
-    budget = min(max(_WORK_MIN, _WORK_PER_VERTEX * h), _WORK_MAX)
+    if h <= pruned_max:
+        # Radii about the ascent's meeting point: at the optimum the lines of action meet
+        # there, so P = sum of the contacts' radii, and most pairs are pruned.
+        local = cols - _meeting_point(cols, best_t, frames[r])[:, None]
+        radii = np.sqrt(np.einsum('ij,ij->j', local, local))
+        by_radius = np.argsort(-radii, kind='stable')
+        found = np.full(3, -1, dtype=np.int64)
+        value = kern.enumerate_pruned(np.ascontiguousarray(local[:, by_radius]),
+                                      np.ascontiguousarray(radii[by_radius]), best, found,
+                                      REL_BOUND_ROUNDING, np.empty(h))
+        if found[0] >= 0:
+            best, best_t = value, by_radius[found]
+        return best, best, order[best_t]
+    budget = _WORK_BUDGET
     pool_size = _POOL_PER_VERTEX * h + _POOL_MIN
     flags = np.empty(h + 3 * len(clusters), dtype=bool)
     work = np.empty((3, h))
@@ -467,6 +497,19 @@ def max_circumscribing_prism(points, distinct=False):
         arr.setflags(write=False)
     return PrismSolution(outer_side=float(outer), upper_bound=float(bound), frame=arrays[0],
                          axis=arrays[1], directions=arrays[2], contact_indices=arrays[3])
+
+
+def warm_up():
+    """
+    Load the solver's compiled loops now (from numba's on-disk cache, else compile them).
+
+    The first 3-D solve of a process otherwise pays it: about a second from the cache, tens
+    of seconds when compiling.  Runs one branch and bound and one enumeration on a fixed
+    point set; calling it again costs a few milliseconds.
+    """
+    pts = np.random.default_rng(0).normal(size=(_ENUM_MAX + 30, 3))
+    max_circumscribing_prism(pts, distinct=True)
+    max_circumscribing_prism(pts[:8], distinct=True)
 
 
 def _check_volume(unit):

@@ -121,13 +121,16 @@ def test_matches_enumeration(seed):
 
 
 @pytest.mark.parametrize('seed', range(0, 240, 2))
-def test_branch_and_bound_matches_enumeration(seed):
-    # Small hulls are enumerated by the public function; force the branch and bound here.
+@pytest.mark.parametrize('path', ['branch_and_bound', 'pruned_enumeration'])
+def test_solver_paths_match_enumeration(seed, path):
+    # Small hulls take the outright enumeration in the public function; force each of the
+    # two other paths here.
     pts = _random_polytope(seed)
     expected = spatial.prism_enumeration(pts)[0]
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
-    value, upper, triple = spatial._solve(local / radius, enum_max=3)
+    pruned_max = 3 if path == 'branch_and_bound' else 10 ** 6
+    value, upper, triple = spatial._solve(local / radius, enum_max=3, pruned_max=pruned_max)
     scale = 2 / np.sqrt(3) * radius
     assert value * scale == pytest.approx(expected, rel=REL_EXACT)
     assert upper >= value
@@ -370,12 +373,12 @@ def test_budget_stop_reports_a_valid_upper_bound():
     pts = rng.normal(size=(150, 3))
     pts /= np.linalg.norm(pts, axis=1, keepdims=True)
     exact = spatial.prism_enumeration(pts)[0]
-    budget = (spatial._WORK_PER_VERTEX, spatial._WORK_MIN, spatial._WORK_MAX)
+    budget = spatial._WORK_BUDGET
     try:
-        spatial._WORK_PER_VERTEX = spatial._WORK_MIN = spatial._WORK_MAX = 1.0
+        spatial._WORK_BUDGET = 1.0
         sol = spatial.max_circumscribing_prism(pts)
     finally:
-        spatial._WORK_PER_VERTEX, spatial._WORK_MIN, spatial._WORK_MAX = budget
+        spatial._WORK_BUDGET = budget
     assert sol.outer_side <= exact * (1 + REL_EXACT)
     assert sol.upper_bound >= exact * (1 - REL_EXACT)
     assert sol.upper_bound > sol.outer_side
