@@ -430,6 +430,7 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, lists,
     chord = 2.0 * math.sin(0.5 * radius)
     keep = flags[:3 * nc]
     ups = work[1, :3 * nc]
+    inv_chord = 1.0 / chord
     rough = 0.0
     for k in range(3):
         uk = u[k]
@@ -443,7 +444,9 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, lists,
             cu = cx * uk[0] + cy * uk[1] + cz * uk[2]
             gap = lim - cu - rho
             ex, ey, ez = cx - wx, cy - wy, cz - wz
-            ok = gap <= 0.0 or gap <= (math.sqrt(ex * ex + ey * ey + ez * ez) + rho) * chord
+            # gap <= (|c - v*| + rho) chord, without the square root.
+            need = gap * inv_chord - rho
+            ok = need <= 0.0 or need * need <= ex * ex + ey * ey + ez * ez
             keep[k * nc + i] = ok
             up = -np.inf
             if ok:

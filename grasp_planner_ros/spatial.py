@@ -57,8 +57,14 @@ discarded or resolved, max F = L exactly (the reported ``upper_bound`` carries o
 floating-point rounding slack).  A work budget stops pathological inputs (points spread
 uniformly on a sphere have ~h^1.5 near-tied local maxima); then the upper bound is the
 largest bound of the boxes left open (at most the trivial 3 max |v|) and
-``upper_bound > outer_side`` says so.  Tiny hulls are enumerated outright, which is exact by
-the same exchange of maxima.
+``upper_bound > outer_side`` says so.
+
+Small hulls skip the boxes.  Up to ``_ENUM_MAX`` vertices every multiset of three vertices
+is scored (exact by the same exchange of maxima).  Up to ``_PRUNED_MAX`` the enumeration
+runs after the ascent with bound pruning: with radii r_v = |v - o| about the ascent's
+meeting point o, the triangle inequality of the nuclear norm gives
+P(i, j, k) <= P2(i, j) + r_k <= r_i + r_j + r_k (P does not depend on o), so with the radii
+sorted whole loops and rows stop early; nothing that could beat L is skipped.
 """
 
 from dataclasses import dataclass
@@ -80,7 +86,7 @@ _E2 = np.array([[1.0, 0.0], [-0.5, 0.5 * _SQRT3], [-0.5, -0.5 * _SQRT3]])
 _E2.setflags(write=False)
 
 #: Hulls with at most this many vertices are enumerated outright (all unordered triples).
-_ENUM_MAX = 40
+_ENUM_MAX = 120
 #: Hulls with at most this many vertices are enumerated with bound pruning after the ascent:
 #: below it that is faster than the branch and bound.
 _PRUNED_MAX = 300
