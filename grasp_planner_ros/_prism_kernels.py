@@ -298,27 +298,34 @@ def _flag(cols, sqn, idx, s, lim, c2, w, flags):
         flags[j] = (gap <= 0.0) | (d2 >= gap * gap)
 
 
+@njit(cache=True, nogil=True, inline='always')
+def _cap_max(su, w2, cd, sd):
+    """
+    Return the maximum of w.u over the cap of radius d about u0 (cosine cd, sine sd).
+
+    su = w.u0 and w2 = |w|^2: |w| when w is within d of u0, else
+    w.u0 cos d + |w x u0| sin d.
+    """
+    if su >= 0.0 and su * su >= w2 * cd * cd:
+        return math.sqrt(w2)
+    return su * cd + math.sqrt(max(w2 - su * su, 0.0)) * sd
+
+
 @njit(cache=True, nogil=True)
 def _collect(cols, sqn, idx, s, flags, t, tu, cd, sd, cap, store, dst, write):
     """
     Append the flagged vertices to dst from ``write`` and raise ``cap`` to their cap maxima.
 
-    The cap maximum of v - t over the cap of radius d about u0 is |v - t| when v - t is
-    within d of u0, else (v - t).u0 cos d + |(v - t) x u0| sin d; t (4,) is the origin and
-    |t|^2, tu = t.u0, s[j] = v.u0.  Returns (cap, new end); end -1 when dst is full.
+    The cap maximum of v - t is :func:`_cap_max`; t (4,) is the origin and |t|^2,
+    tu = t.u0, s[j] = v.u0.  Returns (cap, new end); end -1 when dst is full.
     """
     x, y, z = cols[0], cols[1], cols[2]
-    cd2 = cd * cd
     for j in range(idx.shape[0]):
         if not flags[j]:
             continue
         v = idx[j]
-        su = s[j] - tu
         vt2 = max(sqn[v] - 2.0 * (x[v] * t[0] + y[v] * t[1] + z[v] * t[2]) + t[3], 0.0)
-        if su >= 0.0 and su * su >= vt2 * cd2:
-            val = math.sqrt(vt2)
-        else:
-            val = su * cd + math.sqrt(max(vt2 - su * su, 0.0)) * sd
+        val = _cap_max(s[j] - tu, vt2, cd, sd)
         if val > cap:
             cap = val
         if store:
@@ -450,13 +457,8 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, lists,
             keep[k * nc + i] = ok
             up = -np.inf
             if ok:
-                su = cu - tu
                 dx, dy, dz = cx - t[0], cy - t[1], cz - t[2]
-                ct2 = dx * dx + dy * dy + dz * dz
-                if su >= 0.0 and su * su >= ct2 * cd * cd:
-                    up = math.sqrt(ct2) + rho
-                else:
-                    up = su * cd + math.sqrt(max(ct2 - su * su, 0.0)) * sd + rho
+                up = _cap_max(cu - tu, dx * dx + dy * dy + dz * dz, cd, sd) + rho
                 top = max(top, up)
             ups[k * nc + i] = up
         rough += top
@@ -530,14 +532,10 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, lists,
 def _cap_range(cols, sqn, lo, hi, u, t, tu, cd, sd, cap):
     """Return max(cap, cap maxima of v - t for the vertices lo:hi), as in :func:`_collect`."""
     x, y, z = cols[0], cols[1], cols[2]
-    cd2 = cd * cd
     for v in range(lo, hi):
         su = x[v] * u[0] + y[v] * u[1] + z[v] * u[2] - tu
         vt2 = max(sqn[v] - 2.0 * (x[v] * t[0] + y[v] * t[1] + z[v] * t[2]) + t[3], 0.0)
-        if su >= 0.0 and su * su >= vt2 * cd2:
-            val = math.sqrt(vt2)
-        else:
-            val = su * cd + math.sqrt(max(vt2 - su * su, 0.0)) * sd
+        val = _cap_max(su, vt2, cd, sd)
         if val > cap:
             cap = val
     return cap

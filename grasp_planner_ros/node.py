@@ -184,6 +184,13 @@ class GraspPlannerNode(Node):
         self._latest = None                    # (topic, msg, header or None)
         self._mesh_cache = (None, None)        # (mesh_file, loaded shape)
         out_qos = output_qos(self._config.output_queue_depth)
+        # Load the 3-D solver's compiled loops before the topics exist: once the node is
+        # visible its first solid plans at full speed, and a burst of queued messages cannot
+        # build up behind a compile (about 0.7 s from numba's cache, 3 s without).
+        try:
+            warm_up()
+        except Exception as exc:  # noqa: B902 - planar planning still works without them
+            self.get_logger().warning(f'3-D solver warm-up failed: {exc}')
 
         # Concurrency: subscription callbacks only queue the message; one worker thread plans
         # queued messages and re-plans in order and publishes (rclpy publishers are thread
@@ -303,11 +310,6 @@ class GraspPlannerNode(Node):
 
     def _work(self):
         """Worker thread: plan queued messages and re-plans, in order, until destroyed."""
-        # Load the 3-D solver's compiled loops first, so the first solid is not slow.
-        try:
-            warm_up()
-        except Exception as exc:  # noqa: B902 - planar planning still works without them
-            self.get_logger().warning(f'3-D solver warm-up failed: {exc}')
         while True:
             with self._jobs_ready:
                 while not self._jobs and not self._stopping:
