@@ -312,7 +312,7 @@ def _cap_max(su, w2, cd, sd):
 
 
 @njit(cache=True, nogil=True)
-def _collect(cols, sqn, idx, s, flags, t, tu, cd, sd, cap, store, dst, write):
+def _collect(cols, sqn, idx, s, flags, t, tu, cd, sd, cap, dst, write):
     """
     Append the flagged vertices to dst from ``write`` and raise ``cap`` to their cap maxima.
 
@@ -328,12 +328,25 @@ def _collect(cols, sqn, idx, s, flags, t, tu, cd, sd, cap, store, dst, write):
         val = _cap_max(s[j] - tu, vt2, cd, sd)
         if val > cap:
             cap = val
-        if store:
-            if write >= dst.shape[0]:
-                return cap, -1
-            dst[write] = v
+        if write >= dst.shape[0]:
+            return cap, -1
+        dst[write] = v
         write += 1
     return cap, write
+
+
+@njit(cache=True, nogil=True)
+def _face_candidates(cols, sqn, idx, s, flags, h0, slack, chord, w, t, u, cd, sd, dst, write):
+    """
+    Flag one face's candidates among idx, append them to dst; return (cap maximum, new end).
+
+    h0 = h(u) at the centre, w (4,) the centre support (xyz and squared norm), t (4,) the
+    origin; s[j] = v.u for v = idx[j] and flags are scratch of idx's length.  End -1 when dst
+    is full.
+    """
+    _flag(cols, sqn, idx, s, h0 - slack, chord * chord, w, flags)
+    tu = t[0] * u[0] + t[1] * u[1] + t[2] * u[2]
+    return _collect(cols, sqn, idx, s, flags, t, tu, cd, sd, -np.inf, dst, write)
 
 
 @njit(cache=True, nogil=True)
@@ -393,11 +406,9 @@ def evaluate_box(cols, sqn, frame, radius, slack, src, offs, cnts, dst, write, w
         s = work[k, :cnts[k]]
         v = out_sup[k]
         w[0], w[1], w[2], w[3] = cols[0, v], cols[1, v], cols[2, v], sqn[v]
-        fl = flags[:cnts[k]]
-        _flag(cols, sqn, idx, s, h0[k] - slack, chord * chord, w, fl)
-        tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
         start = write
-        cap, write = _collect(cols, sqn, idx, s, fl, t, tu, cd, sd, -np.inf, True, dst, write)
+        cap, write = _face_candidates(cols, sqn, idx, s, flags[:cnts[k]], h0[k], slack, chord,
+                                      w, t, uk, cd, sd, dst, write)
         if write < 0:
             return -1.0
         out_cnt[k] = write - start
@@ -511,14 +522,12 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, lists,
                     n += 1
         v = out_sup[k]
         w[0], w[1], w[2], w[3] = cols[0, v], cols[1, v], cols[2, v], sqn[v]
-        tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
         idx = ibuf[:n]
         s = work[0, :n]
-        fl = flags[3 * nc:3 * nc + n]
         _dots(cols, idx, uk, s)
-        _flag(cols, sqn, idx, s, h0[k] - slack, chord * chord, w, fl)
         start = write
-        cap, write = _collect(cols, sqn, idx, s, fl, t, tu, cd, sd, -np.inf, True, dst, write)
+        cap, write = _face_candidates(cols, sqn, idx, s, flags[3 * nc:3 * nc + n], h0[k], slack,
+                                      chord, w, t, uk, cd, sd, dst, write)
         if write < 0:
             return -1.0
         out_cnt[k] = write - start

@@ -498,8 +498,14 @@ def test_replay_timing_rate_and_clock(tmp_path, listener):
     assert [m.data for _, m in notes] == [f'note {i}' for i in range(len(records))]
     span = (records[-1].stamp - records[0].stamp) * 1e-9
     elapsed = notes[-1][0] - notes[0][0]
-    assert elapsed >= 0.8 * span / rate, (elapsed, span)
     assert elapsed < span   # twice as fast as recorded, with a generous margin
+    # Pacing: the median gap between received notes is the recorded gap over the rate.  (Not
+    # the whole span: the first note can arrive late, with the second, while the reliable
+    # connection settles on a loaded machine.)
+    gaps = np.diff([t for t, _ in notes])
+    expected = np.diff([r.stamp for r in records]) * 1e-9 / rate
+    ratio = float(np.median(gaps / expected))
+    assert 0.7 <= ratio <= 1.5, (ratio, gaps)
     ticks = [m.clock.sec * 10**9 + m.clock.nanosec for _, m in clock]
     assert len(ticks) >= 5
     assert ticks == sorted(ticks)
