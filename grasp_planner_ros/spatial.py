@@ -509,13 +509,22 @@ def warm_up():
     """
     Load the solver's compiled loops now (from numba's on-disk cache, else compile them).
 
-    The first 3-D solve of a process otherwise pays it: about a second from the cache, tens
-    of seconds when compiling.  Runs one branch and bound and one enumeration on a fixed
-    point set; calling it again costs a few milliseconds.
+    The first 3-D solve of a process otherwise pays it: about 0.7 s from the cache, about
+    3 s when compiling.  Runs each solver path once on a fixed point set; later calls
+    return at once.
     """
-    pts = np.random.default_rng(0).normal(size=(_ENUM_MAX + 30, 3))
-    max_circumscribing_prism(pts, distinct=True)
-    max_circumscribing_prism(pts[:8], distinct=True)
+    global _WARM
+    if _WARM:
+        return
+    pts = np.random.default_rng(0).normal(size=(_PRUNED_MAX + 50, 3))
+    max_circumscribing_prism(pts, distinct=True)                 # branch and bound
+    max_circumscribing_prism(pts[:_PRUNED_MAX], distinct=True)   # pruned enumeration
+    max_circumscribing_prism(pts[:8], distinct=True)             # enumeration
+    _WARM = True
+
+
+#: Whether :func:`warm_up` has run in this process.
+_WARM = False
 
 
 def _check_volume(unit):
