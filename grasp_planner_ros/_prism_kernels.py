@@ -597,6 +597,71 @@ def resolve(cols, pool, offs, cnts, best, best_t):
 
 
 @njit(cache=True, nogil=True)
+def resolve_pruned(cols, sqn, pool, offs, cnts, best, best_t, tmp, radius, slack, caps):
+    """
+    :func:`resolve` for one box, skipping the triples whose bound over the box is below best.
+
+    ``tmp`` holds the box's face normals (rows 0:3) and origin t (row 4) as left by
+    :func:`evaluate_box`.  With w = v - t, the maximum of w_a.R e_0 + w_b.R e_1 + w_c.R e_2
+    over the box is at most min(P2(a, b), cap_a + cap_b) + cap_c, where cap_v is the
+    maximum of w_v.u over face k's cap (:func:`_cap_max`) and
+    P2(a, b) = ||w_a e_0^T + w_b e_1^T||_* its maximum over all frames; P(a, b, c) does not
+    depend on t and is attained, so the triples left are scored and nothing that could beat
+    best is skipped.  ``caps`` (3, >= max(cnts)) float is scratch.  Returns (best, triples
+    scored).
+    """
+    cd, sd = math.cos(radius), math.sin(radius)
+    t = tmp[4]
+    top = np.empty(3)
+    for k in range(3):
+        tu = t[0] * tmp[k, 0] + t[1] * tmp[k, 1] + t[2] * tmp[k, 2]
+        hi = -np.inf
+        for i in range(cnts[k]):
+            v = pool[offs[k] + i]
+            su = cols[0, v] * tmp[k, 0] + cols[1, v] * tmp[k, 1] + cols[2, v] * tmp[k, 2] - tu
+            vt2 = max(sqn[v] - 2.0 * (cols[0, v] * t[0] + cols[1, v] * t[1]
+                                      + cols[2, v] * t[2]) + t[3], 0.0)
+            caps[k, i] = _cap_max(su, vt2, cd, sd)
+            hi = max(hi, caps[k, i])
+        top[k] = hi
+    grow = 1.0 + slack
+    r = 0.5 * _SQRT3
+    scored = 0
+    for i in range(cnts[0]):
+        ca = caps[0, i]
+        if (ca + top[1] + top[2]) * grow < best:
+            continue
+        a = pool[offs[0] + i]
+        ax, ay, az = cols[0, a] - t[0], cols[1, a] - t[1], cols[2, a] - t[2]
+        for j in range(cnts[1]):
+            cab = ca + caps[1, j]
+            if (cab + top[2]) * grow < best:
+                continue
+            b = pool[offs[1] + j]
+            bx, by, bz = cols[0, b] - t[0], cols[1, b] - t[1], cols[2, b] - t[2]
+            m1x, m1y, m1z = ax - 0.5 * bx, ay - 0.5 * by, az - 0.5 * bz
+            m2x, m2y, m2z = r * bx, r * by, r * bz
+            cx = m1y * m2z - m1z * m2y
+            cy = m1z * m2x - m1x * m2z
+            cz = m1x * m2y - m1y * m2x
+            p2 = math.sqrt(m1x * m1x + m1y * m1y + m1z * m1z + m2x * m2x + m2y * m2y
+                           + m2z * m2z + 2.0 * math.sqrt(cx * cx + cy * cy + cz * cz))
+            pair = min(p2, cab)
+            if (pair + top[2]) * grow < best:
+                continue
+            for k in range(cnts[2]):
+                if (pair + caps[2, k]) * grow < best:
+                    continue
+                c = pool[offs[2] + k]
+                val = triple_value(cols, a, b, c)
+                scored += 1
+                if val > best:
+                    best = val
+                    best_t[0], best_t[1], best_t[2] = a, b, c
+    return best, scored
+
+
+@njit(cache=True, nogil=True)
 def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d3,
                      domain_min, slack, resolve_max, budget, best, best_t, pool, fstack, istack,
                      scratch, flags, root_bounds, result):
@@ -695,9 +760,10 @@ def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d
                 coffs[0], coffs[1] = write, write + out_cnt[0]
                 coffs[2] = coffs[1] + out_cnt[1]
                 if prod <= resolve_max or half < 1e-9:
-                    best = resolve(cols, pool, coffs, out_cnt, best, best_t)
-                    work += float(prod)
-                    result[3] += float(prod)
+                    best, scored = resolve_pruned(cols, sqn, pool, coffs, out_cnt, best, best_t,
+                                                  tmp, radius, slack, scratch)
+                    work += float(out_cnt[0] + out_cnt[0] * out_cnt[1] + scored)
+                    result[3] += float(scored)
                     continue
                 if top + pushed >= cap_stack:
                     result[0], result[1] = work, 3.0

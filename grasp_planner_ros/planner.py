@@ -210,15 +210,14 @@ def _plan_spatial(local, centre, fingers, mu, norm, start):
             'two-finger grasps are planar: a solid needs fingers=3 (section 5)')
     from .spatial import max_circumscribing_prism
     prism = max_circumscribing_prism(hull, distinct=True)
-    axis = np.asarray(prism.axis, dtype=np.float64)
-    contacts3 = hull[np.asarray(prism.contact_indices)]
-    pushes3 = -np.asarray(prism.directions, dtype=np.float64)
-    e1, e2 = _plane_basis(axis)
-    basis = np.stack([e1, e2])                      # (2, 3): rows span the grip plane
-    height = float(np.mean(contacts3 @ axis))
+    axis = prism.axis
+    contacts3 = hull[prism.contact_indices]
+    pushes3 = -prism.directions
+    # (2, 3): rows span the grip plane, right-handed about the axis (the prism's frame).
+    basis = prism.frame[:, :2].T
+    height = float((contacts3 @ axis).mean())
     contacts2 = contacts3 @ basis.T
     normals2 = pushes3 @ basis.T
-    normals2 /= np.linalg.norm(normals2, axis=1, keepdims=True)
 
     def to_world(c2, n2, g2):
         return contacts3 + centre, pushes3, g2 @ basis + height * axis + centre

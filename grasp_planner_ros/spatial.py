@@ -491,11 +491,11 @@ def max_circumscribing_prism(points, distinct=False):
         uniq, inverse_first = np.unique(unit, axis=0, return_index=True)
     _check_volume(uniq)
     value, upper, triple = _solve(uniq)
-    tri_unit = uniq[triple]
-    frame = _procrustes_frames(tri_unit[0][None], tri_unit[1][None], tri_unit[2][None])[0]
-    # Re-orthonormalise (polar factor from an SVD is orthonormal to rounding already).
+    # The Procrustes frame of the winning triple (closed-form polar factor, compiled).
+    frame = np.empty((3, 3))
+    _kernels().triple_frame(np.ascontiguousarray(uniq[triple].T), 0, 1, 2, frame)
     contact = inverse_first[triple].astype(np.intp)
-    dirs = _face_normals(frame[None])[0]
+    dirs = _E2 @ frame[:, :2].T
     outer = _SIDE_PER_SUPPORT * value * radius
     bound = _SIDE_PER_SUPPORT * upper * radius * (1.0 + REL_BOUND_ROUNDING)
     arrays = [frame, frame[:, 2].copy(), dirs, contact]
