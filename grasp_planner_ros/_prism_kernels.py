@@ -370,22 +370,54 @@ def _origin(cols, frame, u, h0, sup, t):
     t[3] = t[0] * t[0] + t[1] * t[1] + t[2] * t[2]
 
 
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _cap_list(cols, sqn, idx, s, t, tu, cd, sd):
+    """Return the largest cap maximum of v - t over the vertices idx (s[j] = v.u0)."""
+    x, y, z = cols[0], cols[1], cols[2]
+    tx, ty, tz, tt = t[0], t[1], t[2], t[3]
+    cd2 = cd * cd
+    cap = -np.inf
+    for j in range(idx.shape[0]):
+        v = idx[j]
+        su = s[j] - tu
+        vt2 = max(sqn[v] - 2.0 * (x[v] * tx + y[v] * ty + z[v] * tz) + tt, 0.0)
+        # Branch-free _cap_max (both forms computed, one selected): the loop vectorises.
+        inner = math.sqrt(vt2)
+        outer = su * cd + math.sqrt(max(vt2 - su * su, 0.0)) * sd
+        cap = max(cap, inner if (su >= 0.0) & (su * su >= vt2 * cd2) else outer)
+    return cap
+
+
 @njit(cache=True, nogil=True)
-def evaluate_box(cols, sqn, frame, radius, slack, src, offs, cnts, dst, write, work, flags,
-                 out_cnt, out_sup, tmp):
+def _compact(idx, flags, dst, write):
+    """Append the flagged vertices of idx to dst from ``write``; return the end (-1: full)."""
+    for j in range(idx.shape[0]):
+        if flags[j]:
+            if write >= dst.shape[0]:
+                return -1
+            dst[write] = idx[j]
+            write += 1
+    return write
+
+
+@njit(cache=True, nogil=True)
+def evaluate_box(cols, sqn, frame, radius, slack, floor, src, offs, cnts, dst, write, work,
+                 flags, out_cnt, out_sup, tmp):
     """
     Bound F over one box and write, per face, the vertices that may be its support there.
 
     The box holds the rotations within ``radius`` (<= pi / 2) of ``frame``.  Face k's vertices
     to test are ``src[offs[k]:offs[k] + cnts[k]]``, a superset of the supports anywhere in the
-    box.  A vertex is a candidate when h(u_k) - v.u_k <= |v - v*| chord(radius) + slack (v*
-    the centre support), which every support of a direction in the cap satisfies; so the
-    exact maximum of h over the cap is the largest cap maximum of a candidate.  The bound is
-    the sum over faces of those maxima of (v - t).u, from the per-box origin t of
-    :func:`_origin`.  Candidates go to ``dst`` from ``write`` on (face after face), their
-    counts to out_cnt (3,), the centre supports to out_sup (3,).  ``work`` (3, >= max(cnts))
-    float, ``flags`` (>= max(cnts)) bool and ``tmp`` (6, 4) float are scratch.  Returns the
-    bound, or -1 when ``dst`` is too small.
+    box.  The bound is the sum over faces of the exact maximum of h over the cap, measured
+    from the per-box origin t of :func:`_origin`: the largest cap maximum of (v - t).u over
+    those vertices (a vertex that is never a support in the cap cannot exceed it).  When it
+    is below ``floor`` it is returned at once, with no lists.  Otherwise a vertex is kept as
+    a candidate when h(u_k) - v.u_k <= |v - v*| chord(radius) + slack (v* the centre
+    support), which every support of a direction in the cap satisfies; candidates go to
+    ``dst`` from ``write`` on (face after face), their counts to out_cnt (3,), the centre
+    supports to out_sup (3,).  ``work`` (3, >= max(cnts)) float, ``flags`` (>= max(cnts))
+    bool and ``tmp`` (6, 4) float are scratch; on return tmp holds the face normals (rows
+    0:3) and the origin (row 4).  Returns the bound, or -1 when ``dst`` is too small.
     """
     u, h0, t, w = tmp[0:3, 0:3], tmp[3, 0:3], tmp[4], tmp[5]
     face_normals(frame, u)
@@ -398,21 +430,27 @@ def evaluate_box(cols, sqn, frame, radius, slack, src, offs, cnts, dst, write, w
         out_sup[k] = idx[j]
     _origin(cols, frame, u, h0, out_sup, t)
     cd, sd = math.cos(radius), math.sin(radius)
-    chord = 2.0 * math.sin(0.5 * radius)
     bound = 0.0
     for k in range(3):
         uk = u[k]
+        tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
+        bound += _cap_list(cols, sqn, src[offs[k]:offs[k] + cnts[k]], work[k, :cnts[k]], t, tu,
+                           cd, sd)
+    out_cnt[0] = out_cnt[1] = out_cnt[2] = 0
+    if bound < floor:
+        return bound
+    chord = 2.0 * math.sin(0.5 * radius)
+    for k in range(3):
         idx = src[offs[k]:offs[k] + cnts[k]]
-        s = work[k, :cnts[k]]
         v = out_sup[k]
         w[0], w[1], w[2], w[3] = cols[0, v], cols[1, v], cols[2, v], sqn[v]
-        start = write
-        cap, write = _face_candidates(cols, sqn, idx, s, flags[:cnts[k]], h0[k], slack, chord,
-                                      w, t, uk, cd, sd, dst, write)
+        _flag(cols, sqn, idx, work[k, :cnts[k]], h0[k] - slack, chord * chord, w,
+              flags[:cnts[k]])
+        begin = write
+        write = _compact(idx, flags[:cnts[k]], dst, write)
         if write < 0:
             return -1.0
-        out_cnt[k] = write - start
-        bound += cap
+        out_cnt[k] = write - begin
     return bound
 
 
@@ -537,16 +575,21 @@ def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, lists,
     return bound
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FAST)
 def _cap_range(cols, sqn, lo, hi, u, t, tu, cd, sd, cap):
     """Return max(cap, cap maxima of v - t for the vertices lo:hi), as in :func:`_collect`."""
     x, y, z = cols[0], cols[1], cols[2]
+    ux, uy, uz = u[0], u[1], u[2]
+    tx, ty, tz, tt = t[0], t[1], t[2], t[3]
+    cd2 = cd * cd
     for v in range(lo, hi):
-        su = x[v] * u[0] + y[v] * u[1] + z[v] * u[2] - tu
-        vt2 = max(sqn[v] - 2.0 * (x[v] * t[0] + y[v] * t[1] + z[v] * t[2]) + t[3], 0.0)
-        val = _cap_max(su, vt2, cd, sd)
-        if val > cap:
-            cap = val
+        su = x[v] * ux + y[v] * uy + z[v] * uz - tu
+        vt2 = max(sqn[v] - 2.0 * (x[v] * tx + y[v] * ty + z[v] * tz) + tt, 0.0)
+        # Branch-free _cap_max (both forms computed, one selected): the loop vectorises.
+        inner = math.sqrt(vt2)
+        outer = su * cd + math.sqrt(max(vt2 - su * su, 0.0)) * sd
+        val = inner if (su >= 0.0) & (su * su >= vt2 * cd2) else outer
+        cap = max(cap, val)
     return cap
 
 
@@ -747,8 +790,9 @@ def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d
                 aa_frame(cx, cy, cz, frame)
                 if radius >= domain_min and not in_domain(cx, cy, cz, frame, radius, d3):
                     continue
-                bnd = evaluate_box(cols, sqn, frame, radius, slack, pool, offs, cnts, pool,
-                                   write, scratch, flags, out_cnt, out_sup, tmp)
+                bnd = evaluate_box(cols, sqn, frame, radius, slack, best / (1.0 + slack), pool,
+                                   offs, cnts, pool, write, scratch, flags, out_cnt, out_sup,
+                                   tmp)
                 work += float(cnts[0] + cnts[1] + cnts[2])
                 result[2] += 1.0
                 if bnd < 0.0:

@@ -113,7 +113,7 @@ _STACK_MAX = 256
 #: Points per cluster (a run of the Morton order) that root boxes and the ascent may skip.
 _CLUSTER = 16
 #: Boxes per axis of the axis-angle grid of root boxes (and ascent starts).
-_ROOT_GRID = 16
+_ROOT_GRID = 14
 
 
 @dataclass(frozen=True)

@@ -329,7 +329,8 @@ def test_box_bounds_and_inherited_candidates(seed):
         child = centre + 0.5 * half * rng.choice([-1.0, 1.0], 3)
         cframe = Rotation.from_rotvec(child).as_matrix()
         ccnt = np.empty(3, dtype=np.int64)
-        cb = kern.evaluate_box(cols, sqn, cframe, radius / 2, 1e-12, pool, offs, cnt.copy(),
+        cb = kern.evaluate_box(cols, sqn, cframe, radius / 2, 1e-12, -np.inf, pool, offs,
+                               cnt.copy(),
                                pool, int(cnt.sum()), work, flags, ccnt, sup, tmp)
         start = int(cnt.sum())
         clists, at = [], start
