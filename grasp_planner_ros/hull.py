@@ -74,6 +74,13 @@ def prefilter(local, radius):
     if n < _MIN_FILTER[dim]:
         return local
     dirs = extreme_directions(dim)[: 4 if dim == 2 else 13]
+    # Decide on an evenly spaced sample first: the polytope of its own extremes lies inside the
+    # full one, so if even the sample mostly escapes it (surface meshes, spheres), the filter
+    # cannot pay and the full pass over the input is skipped.
+    sample = local[::max(1, n // _SAMPLE_ROWS)]
+    planes = _inner_planes(sample, dirs, radius)
+    if planes is None or _kept_fraction(sample, *planes) > _SAMPLE_MAX_KEPT:
+        return local
     # Extreme points along +/- each direction, chunk by chunk: (directions, rows) blocks keep
     # the reductions row-wise (fast) and the temporaries a few megabytes.
     best_hi = np.full(len(dirs), -np.inf)
@@ -98,9 +105,6 @@ def prefilter(local, radius):
         return local
     normals = inner.equations[:, :-1]
     offsets = inner.equations[:, -1] + _FILTER_MARGIN * radius
-    sample = local[::max(1, n // _SAMPLE_ROWS)]
-    if np.mean((normals @ sample.T + offsets[:, None]).max(axis=0) >= 0.0) > _SAMPLE_MAX_KEPT:
-        return local
     keep = np.empty(n, dtype=bool)
     # Rows per block so that a (facets, rows) block is at most the size of the input.
     rows = max(_MIN_FILTER[2], min(_CHUNK_ROWS, (n * dim) // len(normals)))
@@ -110,6 +114,22 @@ def prefilter(local, radius):
         keep[lo:lo + rows] = block.max(axis=0) >= 0.0
     keep[idx] = True
     return local[keep]   # a copy of the survivors only: few, unless all are hull vertices
+
+
+def _inner_planes(points, dirs, radius):
+    """Return (normals, offsets) of the hull of the extremes of *points*, or None if flat."""
+    proj = dirs @ points.T
+    idx = np.unique(np.concatenate([proj.argmax(axis=1), proj.argmin(axis=1)]))
+    try:
+        inner = ConvexHull(points[idx])
+    except QhullError:
+        return None
+    return inner.equations[:, :-1], inner.equations[:, -1] + _FILTER_MARGIN * radius
+
+
+def _kept_fraction(points, normals, offsets):
+    """Return the fraction of *points* on or outside the polytope normals.x + offsets <= 0."""
+    return float(np.mean((normals @ points.T + offsets[:, None]).max(axis=0) >= 0.0))
 
 
 def hull_vertices(local, radius):

@@ -75,8 +75,13 @@ def as_point_array(points, dims=(2, 3), name='points'):
         raise InvalidShapeError(f'{name} must be an array of shape {want}, got {arr.shape}')
     if arr.shape[0] == 0:
         raise InvalidShapeError(f'{name} is empty')
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        row = int(np.argwhere(bad)[0][0])
-        raise InvalidShapeError(f'{name} has a NaN or infinite coordinate (row {row})')
+    # One pairwise sum is finite exactly when no NaN or infinity is present, unless huge
+    # finite values overflow it; only then is the elementwise test needed.
+    with np.errstate(over='ignore', invalid='ignore'):
+        total = float(arr.sum())
+    if not math.isfinite(total):
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            row = int(np.argwhere(bad)[0][0])
+            raise InvalidShapeError(f'{name} has a NaN or infinite coordinate (row {row})')
     return np.ascontiguousarray(arr)

@@ -14,6 +14,8 @@
 
 """Property tests: rigid motions and scaling act on plans as geometry says they must."""
 
+import warnings
+
 from grasp_planner_ros import (DegenerateShapeError, InvalidParameterError, InvalidShapeError,
                                plan_grasp)
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -87,6 +89,19 @@ def test_non_finite_coordinates_raise(pts, bad, row):
     arr[row % len(arr), row % 2] = bad
     with pytest.raises(InvalidShapeError, match='NaN or infinite'):
         plan_grasp(arr)
+
+
+def test_huge_finite_coordinates_are_not_mistaken_for_infinite():
+    # Their sum overflows, which must not be read as a non-finite input (nor warn), while the
+    # row of a real infinity is still named.
+    from grasp_planner_ros.validation import as_point_array
+    huge = np.array([[1e308, 1e308], [1e308, -1e308], [-1e308, 1e308], [1.7e308, 1e308]])
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        assert as_point_array(huge) is not None
+    huge[2, 1] = np.inf
+    with pytest.raises(InvalidShapeError, match=r'NaN or infinite coordinate \(row 2\)'):
+        as_point_array(huge)
 
 
 @SETTINGS
