@@ -455,6 +455,106 @@ def evaluate_box(cols, sqn, frame, radius, slack, floor, src, offs, cnts, dst, w
 
 
 @njit(cache=True, nogil=True)
+def _gather(cols, sqn, pool, start, n, g):
+    """Copy the vertices pool[start:start + n] into g (4, >= n): x, y, z, squared norm."""
+    for j in range(n):
+        v = pool[start + j]
+        g[0, j] = cols[0, v]
+        g[1, j] = cols[1, v]
+        g[2, j] = cols[2, v]
+        g[3, j] = sqn[v]
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _dots_g(g, lo, hi, u, out):
+    """Write out[j - lo] = g[0:3, j].u for j in lo:hi (contiguous: vectorised)."""
+    x, y, z = g[0], g[1], g[2]
+    ux, uy, uz = u[0], u[1], u[2]
+    for j in range(lo, hi):
+        out[j - lo] = x[j] * ux + y[j] * uy + z[j] * uz
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _caps_g(g, lo, hi, s, t, tu, cd, sd, out):
+    """
+    Write the cap maxima of v - t for the gathered vertices lo:hi to out[:hi - lo].
+
+    As :func:`_cap_max`, with one square root per vertex and no branch (vectorised);
+    s[j - lo] = v.u0.
+    """
+    x, y, z, q = g[0], g[1], g[2], g[3]
+    tx, ty, tz, tt = t[0], t[1], t[2], t[3]
+    cd2 = cd * cd
+    for j in range(lo, hi):
+        su = s[j - lo] - tu
+        w2 = max(q[j] - 2.0 * (x[j] * tx + y[j] * ty + z[j] * tz) + tt, 0.0)
+        inside = (su >= 0.0) & (su * su >= w2 * cd2)
+        r = math.sqrt(w2 if inside else max(w2 - su * su, 0.0))
+        out[j - lo] = r if inside else su * cd + r * sd
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _flag_g(g, lo, hi, s, lim, c2, w, flags):
+    """:func:`_flag` for the gathered vertices lo:hi (flags[j - lo])."""
+    x, y, z, q = g[0], g[1], g[2], g[3]
+    w0, w1, w2, w3 = w[0], w[1], w[2], w[3]
+    for j in range(lo, hi):
+        gap = lim - s[j - lo]
+        d2 = c2 * (q[j] - 2.0 * (x[j] * w0 + y[j] * w1 + z[j] * w2) + w3)
+        flags[j - lo] = (gap <= 0.0) | (d2 >= gap * gap)
+
+
+@njit(cache=True, nogil=True)
+def evaluate_box_g(cols, sqn, g, frame, radius, slack, floor, src, offs, cnts, dst, write,
+                   work, flags, caps, out_cnt, out_sup, tmp):
+    """
+    :func:`evaluate_box` with the parent's lists gathered into g (contiguous loops).
+
+    Face k's vertices are src[offs[k]:offs[k] + cnts[k]] and their coordinates
+    g[:, offs[k] - offs[0]:...] (as written by :func:`_gather` from offs[0]).  ``caps``
+    (>= max(cnts),) float is scratch; the rest as in :func:`evaluate_box`.
+    """
+    u, h0, t, w = tmp[0:3, 0:3], tmp[3, 0:3], tmp[4], tmp[5]
+    face_normals(frame, u)
+    base = offs[0]
+    for k in range(3):
+        lo = offs[k] - base
+        s = work[k, :cnts[k]]
+        _dots_g(g, lo, lo + cnts[k], u[k], s)
+        j = np.argmax(s)
+        h0[k] = s[j]
+        out_sup[k] = src[offs[k] + j]
+    _origin(cols, frame, u, h0, out_sup, t)
+    cd, sd = math.cos(radius), math.sin(radius)
+    bound = 0.0
+    for k in range(3):
+        lo = offs[k] - base
+        uk = u[k]
+        tu = t[0] * uk[0] + t[1] * uk[1] + t[2] * uk[2]
+        _caps_g(g, lo, lo + cnts[k], work[k, :cnts[k]], t, tu, cd, sd, caps)
+        top = h0[k] - tu
+        for j in range(cnts[k]):
+            top = max(top, caps[j])
+        bound += top
+    out_cnt[0] = out_cnt[1] = out_cnt[2] = 0
+    if bound < floor:
+        return bound
+    chord = 2.0 * math.sin(0.5 * radius)
+    for k in range(3):
+        lo = offs[k] - base
+        v = out_sup[k]
+        w[0], w[1], w[2], w[3] = cols[0, v], cols[1, v], cols[2, v], sqn[v]
+        _flag_g(g, lo, lo + cnts[k], work[k, :cnts[k]], h0[k] - slack, chord * chord, w,
+                flags[:cnts[k]])
+        begin = write
+        write = _compact(src[offs[k]:offs[k] + cnts[k]], flags[:cnts[k]], dst, write)
+        if write < 0:
+            return -1.0
+        out_cnt[k] = write - begin
+    return bound
+
+
+@njit(cache=True, nogil=True)
 def evaluate_root(cols, sqn, ibuf, clusters, frame, radius, slack, floor, lists, dst, work,
                   flags, out_cnt, out_sup, tmp):
     """
@@ -707,7 +807,7 @@ def resolve_pruned(cols, sqn, pool, offs, cnts, best, best_t, tmp, radius, slack
 @njit(cache=True, nogil=True)
 def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d3,
                      domain_min, slack, resolve_max, budget, best, best_t, pool, fstack, istack,
-                     scratch, flags, root_bounds, result):
+                     scratch, flags, gbuf, caps, root_bounds, result):
     """
     Depth-first branch and bound over axis-angle boxes; return (status, best).
 
@@ -719,7 +819,9 @@ def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d
     domain.  ``pool`` (int32) holds the candidate lists of the open boxes, ``fstack`` (s, 5)
     and ``istack`` (s, 6) their records.  ``cols`` and ``clusters`` are as in
     :func:`evaluate_root`; ``ibuf`` (h,) int32, ``scratch`` (3, h) float, ``flags``
-    (h + 3 clusters,) bool and ``root_bounds`` (m,) are work space.  ``result`` (4,) receives
+    (h + 3 clusters,) bool, ``gbuf`` (4, g) float (a parent's lists up to g entries are
+    gathered there, so that its children loop over contiguous coordinates), ``caps`` (h,)
+    float and ``root_bounds`` (m,) are work space.  ``result`` (4,) receives
     the work done (vertex-face tests) and, when the budget stops the search (status BUDGET)
     or the pool or stack is full (status POOL_FULL), the largest bound of the boxes left open;
     then the number of child boxes evaluated and of candidate triples resolved.
@@ -777,7 +879,12 @@ def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d
                 offs[k] = istack[top, k]
                 cnts[k] = istack[top, 3 + k]
             start = offs[0]
-            write = start + cnts[0] + cnts[1] + cnts[2]
+            total = cnts[0] + cnts[1] + cnts[2]
+            write = start + total
+            # Children read the parent's lists: gathered once, their loops run contiguous.
+            gathered = total <= gbuf.shape[1]
+            if gathered:
+                _gather(cols, sqn, pool, start, total, gbuf)
             # Children overwrite the parent's record: read it first.
             px, py, pz = fstack[top, 0], fstack[top, 1], fstack[top, 2]
             half = 0.5 * fstack[top, 3]
@@ -790,9 +897,14 @@ def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d
                 aa_frame(cx, cy, cz, frame)
                 if radius >= domain_min and not in_domain(cx, cy, cz, frame, radius, d3):
                     continue
-                bnd = evaluate_box(cols, sqn, frame, radius, slack, best / (1.0 + slack), pool,
-                                   offs, cnts, pool, write, scratch, flags, out_cnt, out_sup,
-                                   tmp)
+                if gathered:
+                    bnd = evaluate_box_g(cols, sqn, gbuf, frame, radius, slack,
+                                         best / (1.0 + slack), pool, offs, cnts, pool, write,
+                                         scratch, flags, caps, out_cnt, out_sup, tmp)
+                else:
+                    bnd = evaluate_box(cols, sqn, frame, radius, slack, best / (1.0 + slack),
+                                       pool, offs, cnts, pool, write, scratch, flags, out_cnt,
+                                       out_sup, tmp)
                 work += float(cnts[0] + cnts[1] + cnts[2])
                 result[2] += 1.0
                 if bnd < 0.0:

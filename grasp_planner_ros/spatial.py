@@ -108,6 +108,9 @@ _ASCENT_ITERS = 30
 #: Candidate-list pool: initial entries per hull vertex and floor; it doubles when full, up
 #: to the ceiling per vertex.
 _POOL_PER_VERTEX, _POOL_MIN, _POOL_MAX_PER_VERTEX = 4, 1 << 10, 256
+#: Largest parent list total (entries over its three faces) gathered into contiguous
+#: coordinates for its children's loops; larger parents are read through their indices.
+_GATHER_MAX = 1024
 #: Capacity of the depth-first stack (open boxes).
 _STACK_MAX = 256
 #: Points per cluster (a run of the Morton order) that root boxes and the ascent may skip.
@@ -431,6 +434,8 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
     ibuf = np.empty(h, dtype=_INDEX)
     fstack = np.empty((_STACK_MAX, 5))
     istack = np.empty((_STACK_MAX, 6), dtype=np.int64)
+    gbuf = np.empty((4, min(3 * h, _GATHER_MAX)))
+    caps = np.empty(h)
     root_bounds = np.empty(len(_ROOT_CEN))
     result = np.zeros(4)
     while True:
@@ -438,7 +443,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
         status, best = kern.branch_and_bound(
             cols, sqn, ibuf, clusters, _ROOT_CEN, _ROOT_FRAMES, math.pi / _ROOT_GRID, _D3,
             _DOMAIN_MIN_RADIUS, REL_BOUND_ROUNDING, _RESOLVE_MAX_TRIPLES, budget, best, best_t,
-            pool, fstack, istack, work, flags, root_bounds, result)
+            pool, fstack, istack, work, flags, gbuf, caps, root_bounds, result)
         if status != kern.POOL_FULL or pool_size >= _POOL_MAX_PER_VERTEX * h + _POOL_MIN:
             break
         del pool

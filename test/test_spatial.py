@@ -125,11 +125,22 @@ def test_matches_enumeration(seed):
 def test_solver_paths_match_enumeration(seed, path):
     # Small hulls take the outright enumeration in the public function; force each of the
     # two other paths here.
+    _check_forced_path(seed, path)
+
+
+@pytest.mark.parametrize('seed', range(1, 240, 8))
+def test_indexed_child_loops_match_enumeration(seed, monkeypatch):
+    # Parents too large to gather are read through their indices: force that for all.
+    monkeypatch.setattr(spatial, '_GATHER_MAX', 1)
+    _check_forced_path(seed, 'branch_and_bound')
+
+
+def _check_forced_path(seed, path):
     pts = _random_polytope(seed)
     expected = spatial.prism_enumeration(pts)[0]
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
-    pruned_max = 3 if path == 'branch_and_bound' else 10 ** 6
+    pruned_max = 10 ** 6 if path == 'pruned_enumeration' else 3
     value, upper, triple = spatial._solve(local / radius, enum_max=3, pruned_max=pruned_max)
     scale = 2 / np.sqrt(3) * radius
     assert value * scale == pytest.approx(expected, rel=REL_EXACT)
@@ -337,6 +348,22 @@ def test_box_bounds_and_inherited_candidates(seed):
         for k in range(3):
             clists.append(pool[at:at + ccnt[k]].copy())
             at += ccnt[k]
+        # The gathered (contiguous) evaluation gives the same bound and the same lists.
+        gbuf, caps, gcnt = np.empty((4, start)), np.empty(h), np.empty(3, dtype=np.int64)
+        kern._gather(cols, sqn, pool, 0, start, gbuf)
+        gpool = pool[:start].copy()
+        gpool = np.concatenate([gpool, np.empty(40 * h, dtype=np.int32)])
+        gb = kern.evaluate_box_g(cols, sqn, gbuf, cframe, radius / 2, 1e-12, -np.inf, gpool,
+                                 offs, cnt.copy(), gpool, start, work, flags, caps, gcnt, sup,
+                                 tmp)
+        assert gb == pytest.approx(cb, rel=1e-12)
+        assert np.array_equal(gcnt, ccnt)
+        assert np.array_equal(gpool[start:at], pool[start:at])
+        # Below a floor above the bound both return the bound at once, with no lists.
+        assert kern.evaluate_box_g(cols, sqn, gbuf, cframe, radius / 2, 1e-12, 2.0 * cb + 1.0,
+                                   gpool, offs, cnt.copy(), gpool, start, work, flags, caps,
+                                   gcnt, sup, tmp) == pytest.approx(cb, rel=1e-12)
+        assert not gcnt.any()
         for r in _in_box(rng, centre, half, 40):
             s = pts @ (r @ E.T)
             assert s.max(axis=0).sum() <= exact * (1 + 1e-12)
