@@ -685,7 +685,8 @@ def _cap_range(cols, sqn, lo, hi, u, t, tu, cd, sd, cap):
     for v in range(lo, hi):
         su = x[v] * ux + y[v] * uy + z[v] * uz - tu
         vt2 = max(sqn[v] - 2.0 * (x[v] * tx + y[v] * ty + z[v] * tz) + tt, 0.0)
-        # Branch-free _cap_max (both forms computed, one selected): the loop vectorises.
+        # Branch-free _cap_max: both forms computed, one selected (a max reduction does not
+        # vectorise, but the select avoids a mispredicted branch per vertex).
         inner = math.sqrt(vt2)
         outer = su * cd + math.sqrt(max(vt2 - su * su, 0.0)) * sd
         val = inner if (su >= 0.0) & (su * su >= vt2 * cd2) else outer

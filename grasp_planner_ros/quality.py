@@ -363,9 +363,13 @@ def _equilateral_q2(unit, nrm, center, outer, inner, mu):
 # ----------------------------------------------------------------------------------------
 
 def _hull_2d(points):
-    """Counter-clockwise convex hull of (m, 2) points (monotone chain, strict turns only)."""
-    order = np.lexsort((points[:, 1], points[:, 0]))
-    pts = [tuple(p) for p in points[order]]
+    """
+    Counter-clockwise convex hull of 2-D points (monotone chain, strict turns only).
+
+    *points* is a list of (x, y) float tuples (a few dozen at most: plain Python is faster
+    than array calls here); returns the hull as such a list.
+    """
+    pts = sorted(points)
 
     def turn(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
@@ -379,20 +383,20 @@ def _hull_2d(points):
         while len(upper) >= 2 and turn(upper[-2], upper[-1], p) <= 0.0:
             upper.pop()
         upper.append(p)
-    return np.asarray(lower[:-1] + upper[:-1], dtype=np.float64)
+    return lower[:-1] + upper[:-1]
 
 
 def _force_points(nrm, tang, mu, norm):
     """Vertices (with redundancy) of the force set reachable with unit finger-force norm."""
-    plus = nrm + mu * tang
-    minus = nrm - mu * tang
+    edges = [((n[0] + mu * t[0], n[1] + mu * t[1]), (n[0] - mu * t[0], n[1] - mu * t[1]))
+             for n, t in zip(nrm.tolist(), tang.tolist())]
     if norm == 'l1':
-        return np.vstack([np.zeros((1, 2)), plus, minus])
+        return [(0.0, 0.0)] + [e[0] for e in edges] + [e[1] for e in edges]
     # Minkowski sum of the triangles {0, plus_k, minus_k}: every choice of one vertex each.
-    sums = np.zeros((1, 2))
-    for k in range(nrm.shape[0]):
-        tri = np.stack([np.zeros(2), plus[k], minus[k]])
-        sums = (sums[:, None, :] + tri[None, :, :]).reshape(-1, 2)
+    sums = [(0.0, 0.0)]
+    for plus, minus in edges:
+        sums = [(sx + vx, sy + vy) for sx, sy in sums
+                for vx, vy in ((0.0, 0.0), plus, minus)]
     return sums
 
 
@@ -400,13 +404,12 @@ def _q1(nrm, tang, mu, norm):
     """Q1: distance from the origin to the boundary of the force polygon, 0 if not inside."""
     pts = _force_points(nrm, tang, mu, norm)
     hull = _hull_2d(pts)
-    if hull.shape[0] < 3:
+    if len(hull) < 3:
         return 0.0
-    nxt = np.roll(hull, -1, axis=0)
-    lengths = np.hypot(*(nxt - hull).T)
     # Signed distance of the origin to the left of each counter-clockwise edge a -> b.
-    dist = float(np.min(_cross(hull, nxt) / lengths))
-    scale = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
+    dist = min((a[0] * b[1] - a[1] * b[0]) / math.hypot(b[0] - a[0], b[1] - a[1])
+               for a, b in zip(hull, hull[1:] + hull[:1]))
+    scale = max(math.hypot(x, y) for x, y in pts)
     return dist if dist > REL_QUALITY_ZERO * scale else 0.0
 
 
