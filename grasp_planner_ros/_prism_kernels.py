@@ -202,8 +202,54 @@ def enumerate_triples(cols, best_t, row):
     return triple_value(cols, best_t[0], best_t[1], best_t[2])
 
 
+@njit(cache=True, nogil=True, inline='always')
+def _pair_axis(m1x, m1y, m1z, m2x, m2y, m2z, out):
+    """
+    Write the pair's third face normal u* = Q e_2 to out[0:3]; return (S, s2).
+
+    A = [m1 m2] (3 x 2) is the pair's part of M, S = ||A||_* its nuclear norm, s2 its smaller
+    singular value and Q = A (A^T A)^(-1/2) its polar factor (the pair's best frame), from
+    the 2 x 2 Gram matrix G in closed form: G^(1/2) = (G + sqrt(det G) I) / S.  s2 is 0
+    (and out unset) when A is rank-deficient.
+    """
+    g11 = m1x * m1x + m1y * m1y + m1z * m1z
+    g22 = m2x * m2x + m2y * m2y + m2z * m2z
+    g12 = m1x * m2x + m1y * m2y + m1z * m2z
+    tr = g11 + g22
+    dt = max(g11 * g22 - g12 * g12, 0.0)
+    rd = math.sqrt(dt)
+    big = math.sqrt(tr + 2.0 * rd)
+    if rd <= 0.0 or big <= 0.0:
+        return big, 0.0
+    s2 = 0.5 * (big - math.sqrt(max(tr - 2.0 * rd, 0.0)))
+    # (G + rd I)^(-1) (e_2 = (-1/2, -sqrt 3 / 2)) scaled by S: (A^T A)^(-1/2) e_2.
+    f = 1.0 / (rd * big)
+    ex, ey = -0.5, -0.5 * _SQRT3
+    y0 = f * ((g22 + rd) * ex - g12 * ey)
+    y1 = f * (-g12 * ex + (g11 + rd) * ey)
+    out[0] = m1x * y0 + m2x * y1
+    out[1] = m1y * y0 + m2y * y1
+    out[2] = m1z * y0 + m2z * y1
+    return big, s2
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _third_filter(x, y, z, r2, lo, hi, cx, cy, cz, thr, flags):
+    """
+    Flag k in lo:hi with c.w_k + |w_k|^2 >= thr (flags[k - lo]); return how many.
+
+    Contiguous, with an integer count as the only reduction: the loop vectorises.
+    """
+    n = 0
+    for k in range(lo, hi):
+        f = cx * x[k] + cy * y[k] + cz * z[k] + r2[k] >= thr
+        flags[k - lo] = f
+        n += f
+    return n
+
+
 @njit(cache=True, nogil=True)
-def enumerate_pruned(cols, radii, best, best_t, slack, row):
+def enumerate_pruned(cols, radii, best, best_t, slack, row, flags):
     """
     Return max(best, max P over the multisets i <= j <= k) with bound pruning; update best_t.
 
@@ -211,15 +257,27 @@ def enumerate_pruned(cols, radii, best, best_t, slack, row):
     descending; ``best`` is a lower bound (attained).  P does not depend on o, and by the
     triangle inequality of the nuclear norm P(i, j, k) <= P2(i, j) + r_k <= r_i + r_j + r_k,
     with P2(i, j) = ||v_i e_0^T + v_j e_1^T||_*.  With the radii sorted, the loops over i and
-    j stop once r_i + 2 r_j cannot reach ``best``, and each row (i, j) scans k only while
-    P2(i, j) + r_k can.  Pruning is strict, with a relative ``slack``, so it never drops a
-    triple that could beat ``best``.  ``row`` (h,) float is scratch.
+    j stop once r_i + 2 r_j cannot reach ``best``, and each row (i, j) holds only the k
+    (found by bisection) with P2(i, j) + r_k >= best.  Within a row a sharper bound skips
+    most k before P is computed: a frame at angle theta from the pair's best frame loses at
+    least s2 (1 - cos theta) of P2 (s2 the pair matrix's smaller singular value) and turns
+    the third face normal by at most theta from the pair's u*, so
+    P(i, j, k) <= P2 - s2 + |s2 + r_k exp(i alpha_k)|, alpha_k the angle of w_k = v_k - o
+    from u*.  That reaches ``best`` only when 2 s2 u*.w_k + r_k^2 >= tau^2 - s2^2,
+    tau = best - P2 + s2: a linear test, vectorised, and a row none passes is done.
+    Pruning is strict, with a relative ``slack`` (the sharper test with a thousand times
+    more, and only when s2 is not tiny, as u* then carries rounding), so it never drops a
+    triple that could beat ``best``.  ``row`` (h,) float and ``flags`` (h,) bool are scratch.
     """
     h = cols.shape[1]
     x, y, z = cols[0], cols[1], cols[2]
     r = 0.5 * _SQRT3
     grow = 1.0 + slack
-    best2 = best * best
+    loose = 1.0 + 1e3 * slack
+    r2 = row
+    for k in range(h):
+        r2[k] = radii[k] * radii[k]
+    axis = np.empty(3)
     for i in range(h):
         if 3.0 * radii[i] * grow < best:
             break
@@ -228,22 +286,31 @@ def enumerate_pruned(cols, radii, best, best_t, slack, row):
                 break
             m1x, m1y, m1z = x[i] - 0.5 * x[j], y[i] - 0.5 * y[j], z[i] - 0.5 * z[j]
             m2x, m2y, m2z = r * x[j], r * y[j], r * z[j]
-            cx = m1y * m2z - m1z * m2y
-            cy = m1z * m2x - m1x * m2z
-            cz = m1x * m2y - m1y * m2x
-            p2 = math.sqrt(m1x * m1x + m1y * m1y + m1z * m1z + m2x * m2x + m2y * m2y
-                           + m2z * m2z + 2.0 * math.sqrt(cx * cx + cy * cy + cz * cz))
+            p2, s2 = _pair_axis(m1x, m1y, m1z, m2x, m2y, m2z, axis)
             if (p2 + radii[j]) * grow < best:
                 continue
-            end = j
-            while end < h and (p2 + radii[end]) * grow >= best:
-                end += 1
-            _pair_row(x[:end], y[:end], z[:end], m1x, m1y, m1z, m2x, m2y, m2z, j, row)
-            for k in range(end - j):
-                if row[k] > best2:
-                    best2 = row[k]
-                    best_t[0], best_t[1], best_t[2] = i, j, j + k
-                    best = math.sqrt(best2)
+            # Bisection for the end of the row: radii decrease, the test holds at j.
+            lo, hi = j, h
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if (p2 + radii[mid]) * grow >= best:
+                    lo = mid
+                else:
+                    hi = mid
+            end = lo + 1
+            tau = best / loose - p2 + s2
+            sharp = s2 > 1e-3 * p2 and tau > 0.0
+            if sharp and _third_filter(x, y, z, r2, j, end, 2.0 * s2 * axis[0],
+                                       2.0 * s2 * axis[1], 2.0 * s2 * axis[2],
+                                       tau * tau - s2 * s2, flags) == 0:
+                continue
+            for k in range(j, end):
+                if sharp and not flags[k - j]:
+                    continue
+                p = triple_value(cols, i, j, k)
+                if p > best:
+                    best = p
+                    best_t[0], best_t[1], best_t[2] = i, j, k
     return best
 
 

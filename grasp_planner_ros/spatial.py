@@ -64,7 +64,10 @@ is scored (exact by the same exchange of maxima).  Up to ``_PRUNED_MAX`` the enu
 runs after the ascent with bound pruning: with radii r_v = |v - o| about the ascent's
 meeting point o, the triangle inequality of the nuclear norm gives
 P(i, j, k) <= P2(i, j) + r_k <= r_i + r_j + r_k (P does not depend on o), so with the radii
-sorted whole loops and rows stop early; nothing that could beat L is skipped.
+sorted whole loops and rows stop early.  Within a row a second-order bound (a frame that
+turns the third face normal by theta away from the pair's best frame loses at least
+s2 (1 - cos theta) of P2) leaves only the third vertices outside a ball, found by one linear
+vectorised test; nothing that could beat L is skipped.
 """
 
 from dataclasses import dataclass
@@ -89,7 +92,7 @@ _E2.setflags(write=False)
 _ENUM_MAX = 120
 #: Hulls with at most this many vertices are enumerated with bound pruning after the ascent:
 #: below it that is faster than the branch and bound.
-_PRUNED_MAX = 300
+_PRUNED_MAX = 400
 #: Triples scored per batch by the numpy enumeration (bounds its memory).
 _ENUM_CHUNK = 2048
 #: Largest candidate-triple product for which a box is resolved exactly.
@@ -423,7 +426,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
         found = np.full(3, -1, dtype=np.int64)
         value = kern.enumerate_pruned(np.ascontiguousarray(local[:, by_radius]),
                                       np.ascontiguousarray(radii[by_radius]), best, found,
-                                      REL_BOUND_ROUNDING, np.empty(h))
+                                      REL_BOUND_ROUNDING, np.empty(h), np.empty(h, dtype=bool))
         if found[0] >= 0:
             best, best_t = value, by_radius[found]
         return best, best, order[best_t]

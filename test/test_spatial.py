@@ -135,6 +135,25 @@ def test_indexed_child_loops_match_enumeration(seed, monkeypatch):
     _check_forced_path(seed, 'branch_and_bound')
 
 
+@pytest.mark.parametrize('seed', range(6))
+def test_larger_hulls_every_path_matches_enumeration(seed):
+    # Hulls of 150 to 260 vertices (the pruned enumeration's own range), elongated and
+    # lumpy like scanned parts: both the pruned enumeration and the branch and bound agree
+    # with the numpy enumeration.
+    rng = np.random.default_rng(100 + seed)
+    pts = rng.normal(size=(rng.integers(150, 261), 3))
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+    pts *= rng.uniform(0.3, 2.0, 3) * (1.0 + 0.05 * rng.normal(size=(len(pts), 1)))
+    pts = _hull(pts @ Rotation.random(random_state=seed).as_matrix().T)
+    expected = spatial.prism_enumeration(pts)[0]
+    local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    radius = np.linalg.norm(local, axis=1).max()
+    for pruned_max in (3, 10 ** 6):
+        value, upper, triple = spatial._solve(local / radius, enum_max=3, pruned_max=pruned_max)
+        assert value * 2 / np.sqrt(3) * radius == pytest.approx(expected, rel=REL_EXACT)
+        assert upper - value <= REL_EXACT * value
+
+
 def _check_forced_path(seed, path):
     pts = _random_polytope(seed)
     expected = spatial.prism_enumeration(pts)[0]
