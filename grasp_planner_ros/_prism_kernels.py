@@ -202,54 +202,80 @@ def enumerate_triples(cols, best_t, row):
     return triple_value(cols, best_t[0], best_t[1], best_t[2])
 
 
-@njit(cache=True, nogil=True, inline='always')
-def _pair_axis(m1x, m1y, m1z, m2x, m2y, m2z, out):
-    """
-    Write the pair's third face normal u* = Q e_2 to out[0:3]; return (S, s2).
-
-    A = [m1 m2] (3 x 2) is the pair's part of M, S = ||A||_* its nuclear norm, s2 its smaller
-    singular value and Q = A (A^T A)^(-1/2) its polar factor (the pair's best frame), from
-    the 2 x 2 Gram matrix G in closed form: G^(1/2) = (G + sqrt(det G) I) / S.  s2 is 0
-    (and out unset) when A is rank-deficient.
-    """
-    g11 = m1x * m1x + m1y * m1y + m1z * m1z
-    g22 = m2x * m2x + m2y * m2y + m2z * m2z
-    g12 = m1x * m2x + m1y * m2y + m1z * m2z
-    tr = g11 + g22
-    dt = max(g11 * g22 - g12 * g12, 0.0)
-    rd = math.sqrt(dt)
-    big = math.sqrt(tr + 2.0 * rd)
-    if rd <= 0.0 or big <= 0.0:
-        return big, 0.0
-    s2 = 0.5 * (big - math.sqrt(max(tr - 2.0 * rd, 0.0)))
-    # (G + rd I)^(-1) (e_2 = (-1/2, -sqrt 3 / 2)) scaled by S: (A^T A)^(-1/2) e_2.
-    f = 1.0 / (rd * big)
-    ex, ey = -0.5, -0.5 * _SQRT3
-    y0 = f * ((g22 + rd) * ex - g12 * ey)
-    y1 = f * (-g12 * ex + (g11 + rd) * ey)
-    out[0] = m1x * y0 + m2x * y1
-    out[1] = m1y * y0 + m2y * y1
-    out[2] = m1z * y0 + m2z * y1
-    return big, s2
-
-
 @njit(cache=True, nogil=True, fastmath=_FAST)
-def _third_filter(x, y, z, r2, lo, hi, cx, cy, cz, thr, flags):
+def _third_count(x, y, z, r2, lo, hi, cx, cy, cz, thr):
     """
-    Flag k in lo:hi with c.w_k + |w_k|^2 >= thr (flags[k - lo]); return how many.
+    Return how many k in lo:hi have c.w_k + |w_k|^2 >= thr (see :func:`enumerate_pruned`).
 
     Contiguous, with an integer count as the only reduction: the loop vectorises.
     """
     n = 0
     for k in range(lo, hi):
-        f = cx * x[k] + cy * y[k] + cz * z[k] + r2[k] >= thr
-        flags[k - lo] = f
-        n += f
+        n += cx * x[k] + cy * y[k] + cz * z[k] + r2[k] >= thr
     return n
 
 
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _pair_rows(x, y, z, i, lo, hi, out):
+    """
+    For the pairs (i, j), j in lo:hi, write P2, s2 and the pair's third face normal u*.
+
+    A = [m1 m2] (3 x 2) is the pair's part of M, P2 = ||A||_* its nuclear norm, s2 its
+    smaller singular value and Q = A (A^T A)^(-1/2) its polar factor (the pair's best
+    frame), from the 2 x 2 Gram matrix G in closed form: G^(1/2) = (G + sqrt(det G) I) / P2;
+    u* = Q e_2.  out (5, >= hi - lo) receives rows P2, s2, u*_x, u*_y, u*_z; s2 is 0 where
+    A is (numerically) rank-deficient.  Branch-free, so the loop vectorises.
+    """
+    r = 0.5 * _SQRT3
+    ex, ey = -0.5, -0.5 * _SQRT3
+    for j in range(lo, hi):
+        m1x, m1y, m1z = x[i] - 0.5 * x[j], y[i] - 0.5 * y[j], z[i] - 0.5 * z[j]
+        m2x, m2y, m2z = r * x[j], r * y[j], r * z[j]
+        g11 = m1x * m1x + m1y * m1y + m1z * m1z
+        g22 = m2x * m2x + m2y * m2y + m2z * m2z
+        g12 = m1x * m2x + m1y * m2y + m1z * m2z
+        tr = g11 + g22
+        # sqrt(det G) = |m1 x m2| from the cross product (no cancellation), and
+        # s2 = sqrt(det G) / s1 with s1 = (P2 + sqrt(tr - 2 sqrt(det G))) / 2: both to
+        # rounding even for (nearly) rank-1 pairs.
+        cx = m1y * m2z - m1z * m2y
+        cy = m1z * m2x - m1x * m2z
+        cz = m1x * m2y - m1y * m2x
+        rd = math.sqrt(cx * cx + cy * cy + cz * cz)
+        big = math.sqrt(tr + 2.0 * rd)
+        s1 = 0.5 * (big + math.sqrt(max(tr - 2.0 * rd, 0.0)))
+        ok = rd * big > 1e-300
+        s2 = rd / s1 if ok else 0.0
+        f = 1.0 / (rd * big) if ok else 0.0
+        y0 = f * ((g22 + rd) * ex - g12 * ey)
+        y1 = f * (-g12 * ex + (g11 + rd) * ey)
+        c = j - lo
+        out[0, c] = big
+        out[1, c] = s2
+        out[2, c] = m1x * y0 + m2x * y1
+        out[3, c] = m1y * y0 + m2y * y1
+        out[4, c] = m1z * y0 + m2z * y1
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _last_reaching(radii, lo, hi, base, mult, floor):
+    """
+    Return the last k in lo:hi with base + mult radii[k] >= floor (radii decreasing).
+
+    The test must hold at lo.  Branch-free bisection (the trip count depends on hi - lo
+    only), so that the data-dependent comparisons cost no mispredictions.
+    """
+    n = hi - lo
+    while n > 1:
+        half = n // 2
+        mid = lo + half
+        lo = mid if base + mult * radii[mid] >= floor else lo
+        n -= half
+    return lo
+
+
 @njit(cache=True, nogil=True)
-def enumerate_pruned(cols, radii, best, best_t, slack, row, flags):
+def enumerate_pruned(cols, radii, best, best_t, slack, row, pairs):
     """
     Return max(best, max P over the multisets i <= j <= k) with bound pruning; update best_t.
 
@@ -267,45 +293,37 @@ def enumerate_pruned(cols, radii, best, best_t, slack, row, flags):
     tau = best - P2 + s2: a linear test, vectorised, and a row none passes is done.
     Pruning is strict, with a relative ``slack`` (the sharper test with a thousand times
     more, and only when s2 is not tiny, as u* then carries rounding), so it never drops a
-    triple that could beat ``best``.  ``row`` (h,) float and ``flags`` (h,) bool are scratch.
+    triple that could beat ``best``.  ``row`` (h,) float and ``pairs`` (5, h) float are
+    scratch (a row of pairs at a time is computed vectorised).
     """
     h = cols.shape[1]
     x, y, z = cols[0], cols[1], cols[2]
-    r = 0.5 * _SQRT3
     grow = 1.0 + slack
     loose = 1.0 + 1e3 * slack
     r2 = row
     for k in range(h):
         r2[k] = radii[k] * radii[k]
-    axis = np.empty(3)
     for i in range(h):
         if 3.0 * radii[i] * grow < best:
             break
-        for j in range(i, h):
-            if (radii[i] + 2.0 * radii[j]) * grow < best:
-                break
-            m1x, m1y, m1z = x[i] - 0.5 * x[j], y[i] - 0.5 * y[j], z[i] - 0.5 * z[j]
-            m2x, m2y, m2z = r * x[j], r * y[j], r * z[j]
-            p2, s2 = _pair_axis(m1x, m1y, m1z, m2x, m2y, m2z, axis)
+        # The j loop stops once r_i + 2 r_j cannot reach best (radii decrease).
+        jend = _last_reaching(radii, i, h, radii[i], 2.0, best / grow) + 1
+        _pair_rows(x, y, z, i, i, jend, pairs)
+        for j in range(i, jend):
+            p2, s2 = pairs[0, j - i], pairs[1, j - i]
             if (p2 + radii[j]) * grow < best:
                 continue
-            # Bisection for the end of the row: radii decrease, the test holds at j.
-            lo, hi = j, h
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if (p2 + radii[mid]) * grow >= best:
-                    lo = mid
-                else:
-                    hi = mid
-            end = lo + 1
+            end = _last_reaching(radii, j, h, p2, 1.0, best / grow) + 1
             tau = best / loose - p2 + s2
             sharp = s2 > 1e-3 * p2 and tau > 0.0
-            if sharp and _third_filter(x, y, z, r2, j, end, 2.0 * s2 * axis[0],
-                                       2.0 * s2 * axis[1], 2.0 * s2 * axis[2],
-                                       tau * tau - s2 * s2, flags) == 0:
+            c = 2.0 * s2
+            cx, cy, cz = c * pairs[2, j - i], c * pairs[3, j - i], c * pairs[4, j - i]
+            thr = tau * tau - s2 * s2
+            # Most rows have no third vertex left: count first, vectorised, then visit.
+            if sharp and _third_count(x, y, z, r2, j, end, cx, cy, cz, thr) == 0:
                 continue
             for k in range(j, end):
-                if sharp and not flags[k - j]:
+                if sharp and cx * x[k] + cy * y[k] + cz * z[k] + r2[k] < thr:
                     continue
                 p = triple_value(cols, i, j, k)
                 if p > best:

@@ -426,7 +426,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
         found = np.full(3, -1, dtype=np.int64)
         value = kern.enumerate_pruned(np.ascontiguousarray(local[:, by_radius]),
                                       np.ascontiguousarray(radii[by_radius]), best, found,
-                                      REL_BOUND_ROUNDING, np.empty(h), np.empty(h, dtype=bool))
+                                      REL_BOUND_ROUNDING, np.empty(h), np.empty((5, h)))
         if found[0] >= 0:
             best, best_t = value, by_radius[found]
         return best, best, order[best_t]

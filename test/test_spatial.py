@@ -135,6 +135,37 @@ def test_indexed_child_loops_match_enumeration(seed, monkeypatch):
     _check_forced_path(seed, 'branch_and_bound')
 
 
+@pytest.mark.parametrize('seed', range(5))
+def test_pair_rows_and_second_order_third_vertex_bound(seed):
+    # The compiled pair quantities match an SVD, and the pruned enumeration's bound
+    # P(i, j, k) <= P2 - s2 + |s2 + r_k exp(i alpha_k)| holds for every third vertex (it
+    # is tight for some: the test would fail on a bound that is too small anywhere).
+    kern = spatial._kernels()
+    rng = np.random.default_rng(seed)
+    pts = rng.normal(size=(60, 3)) * rng.uniform(0.3, 2.0, 3)
+    cols = np.ascontiguousarray(pts.T)
+    e = np.array([[1.0, 0.0], [-0.5, np.sqrt(3) / 2], [-0.5, -np.sqrt(3) / 2]])
+    for i in range(0, 60, 7):
+        out = np.empty((5, 60))
+        kern._pair_rows(cols[0], cols[1], cols[2], i, 0, 60, out)
+        ratios = []
+        for j in range(60):
+            a = np.outer(pts[i], e[0]) + np.outer(pts[j], e[1])
+            u, sv, vt = np.linalg.svd(a, full_matrices=False)
+            assert out[0, j] == pytest.approx(sv.sum(), rel=1e-12, abs=1e-14)
+            assert out[1, j] == pytest.approx(sv[1], rel=1e-9, abs=1e-14)
+            if sv[1] < 1e-3 * sv[0]:
+                continue
+            assert np.allclose(out[2:, j], (u @ vt) @ e[2], atol=1e-9)
+            value = spatial.procrustes_value(pts[i], pts[j], pts)
+            radius = np.linalg.norm(pts, axis=1)
+            along = pts @ out[2:, j]
+            bound = sv.sum() - sv[1] + np.sqrt(sv[1] ** 2 + radius ** 2 + 2 * sv[1] * along)
+            assert np.all(value <= bound * (1 + 1e-12))
+            ratios.append((value / bound).max())
+        assert max(ratios) > 0.999
+
+
 @pytest.mark.parametrize('seed', range(6))
 def test_larger_hulls_every_path_matches_enumeration(seed):
     # Hulls of 150 to 260 vertices (the pruned enumeration's own range), elongated and
