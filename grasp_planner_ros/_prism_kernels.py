@@ -906,7 +906,7 @@ def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d
     and ``istack`` (s, 6) their records.  ``cols`` and ``clusters`` are as in
     :func:`evaluate_root`; ``ibuf`` (h,) int32, ``scratch`` (3, h) float, ``flags``
     (h + 3 clusters,) bool, ``gbuf`` (4, g) float (a parent's lists up to g entries are
-    gathered there, so that its children loop over contiguous coordinates), ``caps`` (h,)
+    gathered there, so that its children loop over contiguous coordinates), ``caps`` (g,)
     float and ``root_bounds`` (m,) are work space.  ``result`` (4,) receives
     the work done (vertex-face tests) and, when the budget stops the search (status BUDGET)
     or the pool or stack is full (status POOL_FULL), the largest bound of the boxes left open;

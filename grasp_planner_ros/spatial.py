@@ -111,9 +111,10 @@ _ASCENT_ITERS = 30
 #: Candidate-list pool: initial entries per hull vertex and floor; it doubles when full, up
 #: to the ceiling per vertex.
 _POOL_PER_VERTEX, _POOL_MIN, _POOL_MAX_PER_VERTEX = 4, 1 << 10, 256
-#: Largest parent list total (entries over its three faces) gathered into contiguous
-#: coordinates for its children's loops; larger parents are read through their indices.
-_GATHER_MAX = 1024
+#: Largest parent list total (entries over its three faces, and at most h) gathered into
+#: contiguous coordinates for its children's loops; larger parents are read through their
+#: indices.  Small, to keep the solver's memory a small multiple of the hull's.
+_GATHER_MAX = 512
 #: Capacity of the depth-first stack (open boxes).
 _STACK_MAX = 256
 #: Points per cluster (a run of the Morton order) that root boxes and the ascent may skip.
@@ -437,8 +438,8 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
     ibuf = np.empty(h, dtype=_INDEX)
     fstack = np.empty((_STACK_MAX, 5))
     istack = np.empty((_STACK_MAX, 6), dtype=np.int64)
-    gbuf = np.empty((4, min(3 * h, _GATHER_MAX)))
-    caps = np.empty(h)
+    gbuf = np.empty((4, min(h, _GATHER_MAX)))
+    caps = np.empty(gbuf.shape[1])
     root_bounds = np.empty(len(_ROOT_CEN))
     result = np.zeros(4)
     while True:
