@@ -275,6 +275,26 @@ def _last_reaching(radii, lo, hi, base, mult, floor):
 
 
 @njit(cache=True, nogil=True)
+def pair_count(radii, best):
+    """
+    Return how many pairs i <= j pass r_i + 2 r_j >= best (radii sorted descending).
+
+    The pruned enumeration's work is roughly proportional to it.  Two pointers: the end of
+    the j range only moves back as i grows.
+    """
+    h = radii.shape[0]
+    end = h
+    count = 0
+    for i in range(h):
+        while end > i and radii[i] + 2.0 * radii[end - 1] < best:
+            end -= 1
+        if end <= i:
+            break
+        count += end - i
+    return count
+
+
+@njit(cache=True, nogil=True)
 def enumerate_pruned(cols, radii, best, best_t, slack, row, pairs):
     """
     Return max(best, max P over the multisets i <= j <= k) with bound pruning; update best_t.

@@ -93,6 +93,8 @@ _ENUM_MAX = 120
 #: Hulls with at most this many vertices are enumerated with bound pruning after the ascent:
 #: below it that is faster than the branch and bound.
 _PRUNED_MAX = 400
+#: Distinct ascent triples whose meeting points are tried as the pruned enumeration's origin.
+_ORIGIN_TRIPLES = 6
 #: Triples scored per batch by the numpy enumeration (bounds its memory).
 _ENUM_CHUNK = 2048
 #: Largest candidate-triple product for which a box is resolved exactly.
@@ -105,7 +107,7 @@ _INDEX = np.int32
 #: third of a second): only inputs with vast numbers of near-tied maxima reach it.
 _WORK_BUDGET = 3.0e7
 #: Ascent: vertex-face tests that set the number of starts, and its floor.
-_ASCENT_WORK, _ASCENT_MIN_STARTS = 5.0e4, 8
+_ASCENT_WORK, _ASCENT_MIN_STARTS = 1.0e4, 8
 #: Ascent iterations (the alternation stops earlier once no support changes).
 _ASCENT_ITERS = 30
 #: Candidate-list pool: initial entries per hull vertex and floor; it doubles when full, up
@@ -397,6 +399,31 @@ def _meeting_point(cols, triple, frame):
     return (rhs - 0.5 * (a @ rhs) * a) / 1.5
 
 
+def _pruning_origin(cols, frames, values, triples, best):
+    """
+    Return (radii, cols - origin) about the pruned enumeration's origin.
+
+    The candidates are the centroid and the meeting points of the ascent's best few distinct
+    triples; the one that leaves the fewest pairs to the radius test r_i + 2 r_j >= best is
+    kept.
+    """
+    candidates, seen = [cols.mean(axis=1)], set()
+    for r in np.argsort(-values, kind='stable'):
+        key = tuple(sorted(triples[r].tolist()))
+        if key in seen:
+            continue
+        seen.add(key)
+        candidates.append(_meeting_point(cols, triples[r], frames[r]))
+        if len(candidates) > _ORIGIN_TRIPLES:
+            break
+    origins = np.array(candidates)                               # (c, 3)
+    local = cols[None, :, :] - origins[:, :, None]               # (c, 3, h)
+    radii = np.sqrt(np.einsum('cih,cih->ch', local, local))
+    ranked = -np.sort(-radii, axis=1)
+    pick = int(np.argmin([_kernels().pair_count(row, best) for row in ranked]))
+    return radii[pick], np.ascontiguousarray(local[pick])
+
+
 def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
     """Return (value, upper, triple) of max F for unit-radius points (h, 3)."""
     kern = _kernels()
@@ -419,10 +446,11 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
     best = float(values[r])
     best_t[:] = triples[r]
     if h <= pruned_max:
-        # Radii about the ascent's meeting point: at the optimum the lines of action meet
-        # there, so P = sum of the contacts' radii, and most pairs are pruned.
-        local = cols - _meeting_point(cols, best_t, frames[r])[:, None]
-        radii = np.sqrt(np.einsum('ij,ij->j', local, local))
+        # Radii about an origin where the lines of action of a near-optimal triple meet (P is
+        # then the sum of its contacts' radii) or about the centroid; the one leaving fewest
+        # pairs to the radius test prunes best (for symmetric shapes, with several optima, it
+        # is not always the best triple's).
+        radii, local = _pruning_origin(cols, frames, values, triples, best)
         by_radius = np.argsort(-radii, kind='stable')
         found = np.full(3, -1, dtype=np.int64)
         value = kern.enumerate_pruned(np.ascontiguousarray(local[:, by_radius]),

@@ -135,6 +135,16 @@ def test_indexed_child_loops_match_enumeration(seed, monkeypatch):
     _check_forced_path(seed, 'branch_and_bound')
 
 
+@pytest.mark.parametrize('seed', range(10))
+def test_pair_count_matches_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    radii = -np.sort(-rng.uniform(0.0, 1.0, rng.integers(1, 60)))
+    best = rng.uniform(0.0, 3.0)
+    i, j = np.triu_indices(len(radii))
+    expected = int(np.count_nonzero(radii[i] + 2.0 * radii[j] >= best))
+    assert spatial._kernels().pair_count(radii, best) == expected
+
+
 @pytest.mark.parametrize('seed', range(5))
 def test_pair_rows_and_second_order_third_vertex_bound(seed):
     # The compiled pair quantities match an SVD, and the pruned enumeration's bound
