@@ -295,9 +295,13 @@ def pair_count(radii, best):
 
 
 @njit(cache=True, nogil=True)
-def enumerate_pruned(cols, radii, best, best_t, slack, row, pairs):
+def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs):
     """
-    Return max(best, max P over the multisets i <= j <= k) with bound pruning; update best_t.
+    Return (max(best, max P over the multisets i <= j <= k), done) with bound pruning.
+
+    best_t is updated to the best triple.  ``done`` is False when the work (10 per row of
+    pairs plus one per scored triple) passed ``budget`` first: the value is then only a
+    lower bound.
 
     ``cols`` (3, h) holds the vertices minus an origin o, ordered by ``radii`` = |v - o|
     descending; ``best`` is a lower bound (attained).  P does not depend on o, and by the
@@ -323,7 +327,10 @@ def enumerate_pruned(cols, radii, best, best_t, slack, row, pairs):
     r2 = row
     for k in range(h):
         r2[k] = radii[k] * radii[k]
+    work = 0.0
     for i in range(h):
+        if work > budget:
+            return best, False
         if 3.0 * radii[i] * grow < best:
             break
         # The j loop stops once r_i + 2 r_j cannot reach best (radii decrease).
@@ -334,6 +341,7 @@ def enumerate_pruned(cols, radii, best, best_t, slack, row, pairs):
             if (p2 + radii[j]) * grow < best:
                 continue
             end = _last_reaching(radii, j, h, p2, 1.0, best / grow) + 1
+            work += 10.0
             tau = best / loose - p2 + s2
             sharp = s2 > 1e-3 * p2 and tau > 0.0
             c = 2.0 * s2
@@ -346,10 +354,11 @@ def enumerate_pruned(cols, radii, best, best_t, slack, row, pairs):
                 if sharp and cx * x[k] + cy * y[k] + cz * z[k] + r2[k] < thr:
                     continue
                 p = triple_value(cols, i, j, k)
+                work += 1.0
                 if p > best:
                     best = p
                     best_t[0], best_t[1], best_t[2] = i, j, k
-    return best
+    return best, True
 
 
 @njit(cache=True, nogil=True)

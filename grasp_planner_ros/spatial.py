@@ -90,9 +90,11 @@ _E2.setflags(write=False)
 
 #: Hulls with at most this many vertices are enumerated outright (all unordered triples).
 _ENUM_MAX = 120
-#: Hulls with at most this many vertices are enumerated with bound pruning after the ascent:
-#: below it that is faster than the branch and bound.
-_PRUNED_MAX = 400
+#: Hulls with at most this many vertices may be enumerated with bound pruning after the
+#: ascent, when the radius test leaves at most ``_PRUNED_PAIRS`` pairs (then that is faster
+#: than the branch and bound); past ``_PRUNED_WORK`` (rows and scored triples, a few
+#: milliseconds) it hands its best triple to the branch and bound instead.
+_PRUNED_MAX, _PRUNED_PAIRS, _PRUNED_WORK = 1000, 20000, 3.0e5
 #: Distinct ascent triples whose meeting points are tried as the pruned enumeration's origin.
 _ORIGIN_TRIPLES = 6
 #: Triples scored per batch by the numpy enumeration (bounds its memory).
@@ -401,11 +403,11 @@ def _meeting_point(cols, triple, frame):
 
 def _pruning_origin(cols, frames, values, triples, best):
     """
-    Return (radii, cols - origin) about the pruned enumeration's origin.
+    Return (radii, cols - origin, pairs) about the pruned enumeration's origin.
 
     The candidates are the centroid and the meeting points of the ascent's best few distinct
-    triples; the one that leaves the fewest pairs to the radius test r_i + 2 r_j >= best is
-    kept.
+    triples (two when the hull is large enough for the ascent's fewest starts); the one that
+    leaves the fewest pairs to the radius test r_i + 2 r_j >= best is kept.
     """
     candidates, seen = [cols.mean(axis=1)], set()
     for r in np.argsort(-values, kind='stable'):
@@ -414,18 +416,27 @@ def _pruning_origin(cols, frames, values, triples, best):
             continue
         seen.add(key)
         candidates.append(_meeting_point(cols, triples[r], frames[r]))
-        if len(candidates) > _ORIGIN_TRIPLES:
+        if len(candidates) > (_ORIGIN_TRIPLES if len(values) > _ASCENT_MIN_STARTS else 2):
             break
     origins = np.array(candidates)                               # (c, 3)
     local = cols[None, :, :] - origins[:, :, None]               # (c, 3, h)
     radii = np.sqrt(np.einsum('cih,cih->ch', local, local))
     ranked = -np.sort(-radii, axis=1)
-    pick = int(np.argmin([_kernels().pair_count(row, best) for row in ranked]))
-    return radii[pick], np.ascontiguousarray(local[pick])
+    counts = [_kernels().pair_count(row, best) for row in ranked]
+    pick = int(np.argmin(counts))
+    return radii[pick], np.ascontiguousarray(local[pick]), counts[pick]
 
 
-def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
-    """Return (value, upper, triple) of max F for unit-radius points (h, 3)."""
+def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED_PAIRS,
+           pruned_work=_PRUNED_WORK):
+    """
+    Return (value, upper, triple) of max F for unit-radius points (h, 3).
+
+    Up to ``enum_max`` vertices: the enumeration.  Else, after the ascent and up to
+    ``pruned_max`` vertices, the pruned enumeration when the radius test leaves at most
+    ``pruned_pairs`` pairs, stopped after ``pruned_work`` (its best triple then seeds the
+    branch and bound); else the branch and bound.
+    """
     kern = _kernels()
     h = len(pts)
     best_t = np.zeros(3, dtype=np.int64)
@@ -449,16 +460,19 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX):
         # Radii about an origin where the lines of action of a near-optimal triple meet (P is
         # then the sum of its contacts' radii) or about the centroid; the one leaving fewest
         # pairs to the radius test prunes best (for symmetric shapes, with several optima, it
-        # is not always the best triple's).
-        radii, local = _pruning_origin(cols, frames, values, triples, best)
-        by_radius = np.argsort(-radii, kind='stable')
-        found = np.full(3, -1, dtype=np.int64)
-        value = kern.enumerate_pruned(np.ascontiguousarray(local[:, by_radius]),
-                                      np.ascontiguousarray(radii[by_radius]), best, found,
-                                      REL_BOUND_ROUNDING, np.empty(h), np.empty((5, h)))
-        if found[0] >= 0:
-            best, best_t = value, by_radius[found]
-        return best, best, order[best_t]
+        # is not always the best triple's).  Its pair count predicts the enumeration's work.
+        radii, local, pairs = _pruning_origin(cols, frames, values, triples, best)
+        if pairs <= pruned_pairs:
+            by_radius = np.argsort(-radii, kind='stable')
+            found = np.full(3, -1, dtype=np.int64)
+            value, done = kern.enumerate_pruned(
+                np.ascontiguousarray(local[:, by_radius]),
+                np.ascontiguousarray(radii[by_radius]), best, found, REL_BOUND_ROUNDING,
+                pruned_work, np.empty(h), np.empty((5, h)))
+            if found[0] >= 0:
+                best, best_t = value, by_radius[found]
+            if done:
+                return best, best, order[best_t]
     budget = _WORK_BUDGET
     pool_size = _POOL_PER_VERTEX * h + _POOL_MIN
     flags = np.empty(h + 3 * len(clusters), dtype=bool)

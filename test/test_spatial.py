@@ -14,6 +14,7 @@
 
 """The exact 3-D prism solver against the O(h^3) enumeration, known answers and Lemma 3."""
 
+import math
 from pathlib import Path
 
 from grasp_planner_ros import spatial
@@ -120,12 +121,22 @@ def test_matches_enumeration(seed):
     _check_solution(pts, sol)
 
 
+#: Solver options that force the pruned enumeration whatever its predicted work.
+FORCE_PRUNED = {'pruned_max': 10 ** 6, 'pruned_pairs': math.inf, 'pruned_work': math.inf}
+
+
 @pytest.mark.parametrize('seed', range(0, 240, 2))
 @pytest.mark.parametrize('path', ['branch_and_bound', 'pruned_enumeration'])
 def test_solver_paths_match_enumeration(seed, path):
     # Small hulls take the outright enumeration in the public function; force each of the
     # two other paths here.
     _check_forced_path(seed, path)
+
+
+@pytest.mark.parametrize('seed', range(3, 240, 8))
+def test_pruned_enumeration_hands_over_to_branch_and_bound(seed):
+    # Out of work at once, the pruned enumeration's best seeds the branch and bound.
+    _check_forced_path(seed, 'handover')
 
 
 @pytest.mark.parametrize('seed', range(1, 240, 8))
@@ -189,8 +200,8 @@ def test_larger_hulls_every_path_matches_enumeration(seed):
     expected = spatial.prism_enumeration(pts)[0]
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
-    for pruned_max in (3, 10 ** 6):
-        value, upper, triple = spatial._solve(local / radius, enum_max=3, pruned_max=pruned_max)
+    for forced in ({'pruned_max': 3}, FORCE_PRUNED, dict(FORCE_PRUNED, pruned_work=50.0)):
+        value, upper, triple = spatial._solve(local / radius, enum_max=3, **forced)
         assert value * 2 / np.sqrt(3) * radius == pytest.approx(expected, rel=REL_EXACT)
         assert upper - value <= REL_EXACT * value
 
@@ -200,8 +211,9 @@ def _check_forced_path(seed, path):
     expected = spatial.prism_enumeration(pts)[0]
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
-    pruned_max = 10 ** 6 if path == 'pruned_enumeration' else 3
-    value, upper, triple = spatial._solve(local / radius, enum_max=3, pruned_max=pruned_max)
+    forced = {'pruned_enumeration': FORCE_PRUNED, 'branch_and_bound': {'pruned_max': 3},
+              'handover': dict(FORCE_PRUNED, pruned_work=0.0)}[path]
+    value, upper, triple = spatial._solve(local / radius, enum_max=3, **forced)
     scale = 2 / np.sqrt(3) * radius
     assert value * scale == pytest.approx(expected, rel=REL_EXACT)
     assert upper >= value
