@@ -32,7 +32,7 @@ __all__ = ['extreme_directions', 'prefilter', 'hull_vertices']
 _CHUNK_ROWS = 1 << 15
 
 #: Inputs smaller than this skip the pre-filter: qhull alone is faster (2-D, 3-D).
-_MIN_FILTER = {2: 256, 3: 8192}
+_MIN_FILTER = {2: 256, 3: 16384}
 #: Rows of the evenly spaced sample that decides whether the filter pays, and the largest
 #: fraction of the sample it may keep for it to run (surface meshes keep most points).
 _SAMPLE_ROWS, _SAMPLE_MAX_KEPT = 1024, 0.25
