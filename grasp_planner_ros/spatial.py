@@ -59,15 +59,18 @@ uniformly on a sphere have ~h^1.5 near-tied local maxima); then the upper bound 
 largest bound of the boxes left open (at most the trivial 3 max |v|) and
 ``upper_bound > outer_side`` says so.
 
-Small hulls skip the boxes.  Up to ``_ENUM_MAX`` vertices every multiset of three vertices
-is scored (exact by the same exchange of maxima).  Up to ``_PRUNED_MAX`` the enumeration
-runs after the ascent with bound pruning: with radii r_v = |v - o| about the ascent's
-meeting point o, the triangle inequality of the nuclear norm gives
+Smaller hulls may skip the boxes.  Up to ``_ENUM_MAX`` vertices every multiset of three
+vertices is scored (exact by the same exchange of maxima).  Up to ``_PRUNED_MAX`` the
+enumeration may run after the ascent with bound pruning: with radii r_v = |v - o| about an
+origin o, the triangle inequality of the nuclear norm gives
 P(i, j, k) <= P2(i, j) + r_k <= r_i + r_j + r_k (P does not depend on o), so with the radii
 sorted whole loops and rows stop early.  Within a row a second-order bound (a frame that
 turns the third face normal by theta away from the pair's best frame loses at least
 s2 (1 - cos theta) of P2) leaves only the third vertices outside a ball, found by one linear
-vectorised test; nothing that could beat L is skipped.
+vectorised test; nothing that could beat L is skipped.  The origin is the centroid or the
+meeting point of one of the ascent's best triples, whichever leaves the fewest pairs to the
+radius test; that count predicts the work, and the enumeration runs only when it is small
+(``_PRUNED_PAIRS``), handing its best triple to the boxes if it runs out of work.
 """
 
 from dataclasses import dataclass
@@ -106,8 +109,9 @@ _DOMAIN_MIN_RADIUS = 0.1
 #: Integer type of the stored candidate lists.
 _INDEX = np.int32
 #: Work budget of the branch and bound, in vertex-face tests and candidate triples (about a
-#: third of a second): only inputs with vast numbers of near-tied maxima reach it.
-_WORK_BUDGET = 3.0e7
+#: fifth of a second): only inputs with vast numbers of near-tied maxima reach it (points on
+#: a sphere from about 1e4; their certified gap hardly narrows with more).
+_WORK_BUDGET = 1.2e7
 #: Ascent: vertex-face tests that set the number of starts, and its floor.
 _ASCENT_WORK, _ASCENT_MIN_STARTS = 1.0e4, 8
 #: Ascent iterations (the alternation stops earlier once no support changes).
@@ -418,13 +422,14 @@ def _pruning_origin(cols, frames, values, triples, best):
         candidates.append(_meeting_point(cols, triples[r], frames[r]))
         if len(candidates) > (_ORIGIN_TRIPLES if len(values) > _ASCENT_MIN_STARTS else 2):
             break
-    origins = np.array(candidates)                               # (c, 3)
-    local = cols[None, :, :] - origins[:, :, None]               # (c, 3, h)
-    radii = np.sqrt(np.einsum('cih,cih->ch', local, local))
-    ranked = -np.sort(-radii, axis=1)
-    counts = [_kernels().pair_count(row, best) for row in ranked]
-    pick = int(np.argmin(counts))
-    return radii[pick], np.ascontiguousarray(local[pick]), counts[pick]
+    kern, kept = _kernels(), None
+    for origin in candidates:                  # one candidate at a time: (3, h) temporaries
+        radii = np.sqrt(np.einsum('ih,ih->h', cols - origin[:, None], cols - origin[:, None]))
+        count = kern.pair_count(-np.sort(-radii), best)
+        if kept is None or count < kept[1]:
+            kept = (origin, count)
+    local = cols - kept[0][:, None]
+    return np.sqrt(np.einsum('ih,ih->h', local, local)), local, kept[1]
 
 
 def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED_PAIRS,
@@ -462,7 +467,9 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
         # pairs to the radius test prunes best (for symmetric shapes, with several optima, it
         # is not always the best triple's).  Its pair count predicts the enumeration's work.
         radii, local, pairs = _pruning_origin(cols, frames, values, triples, best)
-        if pairs <= pruned_pairs:
+        if pairs > pruned_pairs:
+            del radii, local                   # the branch and bound's memory comes next
+        else:
             by_radius = np.argsort(-radii, kind='stable')
             found = np.full(3, -1, dtype=np.int64)
             value, done = kern.enumerate_pruned(
@@ -473,6 +480,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
                 best, best_t = value, by_radius[found]
             if done:
                 return best, best, order[best_t]
+            del radii, local, by_radius
     budget = _WORK_BUDGET
     pool_size = _POOL_PER_VERTEX * h + _POOL_MIN
     flags = np.empty(h + 3 * len(clusters), dtype=bool)
