@@ -295,6 +295,70 @@ def pair_count(radii, best):
 
 
 @njit(cache=True, nogil=True)
+def pruning_origin(cols, frames, values, triples, count, radii, ranked):
+    """
+    Pick the pruned enumeration's origin; return (origin (3,), pairs left by it).
+
+    Candidates: the centroid, then the meeting points (as in ``spatial._meeting_point``) of
+    the ascent's best ``count`` distinct triples (frames (s, 3, 3), values (s,), triples
+    (s, 3)).  The one with the fewest pairs left to the radius test (:func:`pair_count`
+    against the best value) wins; its radii |v - o| go to ``radii`` (h,).  ``ranked`` (h,)
+    float is scratch.
+    """
+    h = cols.shape[1]
+    best = values.max()
+    cand = np.empty((count + 1, 3))
+    for i in range(3):
+        cand[0, i] = cols[i].sum() / h
+    m = 1
+    u = np.empty((3, 3))
+    for r in np.argsort(-values):
+        if m > count:
+            break
+        a, b, c = triples[r, 0], triples[r, 1], triples[r, 2]
+        seen = False
+        for q in np.argsort(-values):
+            if q == r:
+                break
+            qa, qb, qc = triples[q, 0], triples[q, 1], triples[q, 2]
+            if (min(a, b, c) == min(qa, qb, qc) and max(a, b, c) == max(qa, qb, qc)
+                    and a + b + c == qa + qb + qc):
+                seen = True
+                break
+        if seen:
+            continue
+        face_normals(frames[r], u)
+        rx = ry = rz = 0.0
+        for k in range(3):
+            v = triples[r, k]
+            d = cols[0, v] * u[k, 0] + cols[1, v] * u[k, 1] + cols[2, v] * u[k, 2]
+            rx += cols[0, v] - d * u[k, 0]
+            ry += cols[1, v] - d * u[k, 1]
+            rz += cols[2, v] - d * u[k, 2]
+        ax, ay, az = frames[r, 0, 2], frames[r, 1, 2], frames[r, 2, 2]
+        ar = 0.5 * (ax * rx + ay * ry + az * rz)
+        cand[m, 0], cand[m, 1], cand[m, 2] = (rx - ar * ax) / 1.5, (ry - ar * ay) / 1.5, \
+            (rz - ar * az) / 1.5
+        m += 1
+    kept, kept_pairs = 0, -1
+    for q in range(m):
+        for j in range(h):
+            dx, dy, dz = cols[0, j] - cand[q, 0], cols[1, j] - cand[q, 1], cols[2, j] - cand[q, 2]
+            ranked[j] = -math.sqrt(dx * dx + dy * dy + dz * dz)
+        ranked.sort()
+        for j in range(h):
+            ranked[j] = -ranked[j]
+        pairs = pair_count(ranked, best)
+        if kept_pairs < 0 or pairs < kept_pairs:
+            kept, kept_pairs = q, pairs
+    ox, oy, oz = cand[kept, 0], cand[kept, 1], cand[kept, 2]
+    for j in range(h):
+        dx, dy, dz = cols[0, j] - ox, cols[1, j] - oy, cols[2, j] - oz
+        radii[j] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return cand[kept].copy(), kept_pairs
+
+
+@njit(cache=True, nogil=True)
 def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs):
     """
     Return (max(best, max P over the multisets i <= j <= k), done) with bound pruning.

@@ -405,31 +405,19 @@ def _meeting_point(cols, triple, frame):
     return (rhs - 0.5 * (a @ rhs) * a) / 1.5
 
 
-def _pruning_origin(cols, frames, values, triples, best):
+def _pruning_origin(cols, frames, values, triples):
     """
     Return (radii, cols - origin, pairs) about the pruned enumeration's origin.
 
     The candidates are the centroid and the meeting points of the ascent's best few distinct
     triples (two when the hull is large enough for the ascent's fewest starts); the one that
-    leaves the fewest pairs to the radius test r_i + 2 r_j >= best is kept.
+    leaves the fewest pairs to the radius test r_i + 2 r_j >= best is kept (compiled).
     """
-    candidates, seen = [cols.mean(axis=1)], set()
-    for r in np.argsort(-values, kind='stable'):
-        key = tuple(sorted(triples[r].tolist()))
-        if key in seen:
-            continue
-        seen.add(key)
-        candidates.append(_meeting_point(cols, triples[r], frames[r]))
-        if len(candidates) > (_ORIGIN_TRIPLES if len(values) > _ASCENT_MIN_STARTS else 2):
-            break
-    kern, kept = _kernels(), None
-    for origin in candidates:                  # one candidate at a time: (3, h) temporaries
-        radii = np.sqrt(np.einsum('ih,ih->h', cols - origin[:, None], cols - origin[:, None]))
-        count = kern.pair_count(-np.sort(-radii), best)
-        if kept is None or count < kept[1]:
-            kept = (origin, count)
-    local = cols - kept[0][:, None]
-    return np.sqrt(np.einsum('ih,ih->h', local, local)), local, kept[1]
+    count = _ORIGIN_TRIPLES if len(values) > _ASCENT_MIN_STARTS else 2
+    radii = np.empty(cols.shape[1])
+    origin, pairs = _kernels().pruning_origin(cols, frames, values, triples, count, radii,
+                                              np.empty(cols.shape[1]))
+    return radii, cols - origin[:, None], pairs
 
 
 def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED_PAIRS,
@@ -466,7 +454,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
         # then the sum of its contacts' radii) or about the centroid; the one leaving fewest
         # pairs to the radius test prunes best (for symmetric shapes, with several optima, it
         # is not always the best triple's).  Its pair count predicts the enumeration's work.
-        radii, local, pairs = _pruning_origin(cols, frames, values, triples, best)
+        radii, local, pairs = _pruning_origin(cols, frames, values, triples)
         if pairs > pruned_pairs:
             del radii, local                   # the branch and bound's memory comes next
         else:

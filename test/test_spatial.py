@@ -146,6 +146,38 @@ def test_indexed_child_loops_match_enumeration(seed, monkeypatch):
     _check_forced_path(seed, 'branch_and_bound')
 
 
+@pytest.mark.parametrize('seed', range(6))
+def test_pruning_origin_is_the_candidate_leaving_fewest_pairs(seed):
+    # The compiled choice against numpy: the centroid and the meeting points of the best
+    # distinct ascent triples, each scored by the pairs its radii leave.
+    kern = spatial._kernels()
+    pts = _random_polytope(3 * seed + 1)
+    pts = (pts - pts.mean(axis=0)) / np.linalg.norm(pts - pts.mean(axis=0), axis=1).max()
+    cols, _, clusters = spatial._clustered(pts)
+    frames = spatial._ROOT_FRAMES[::23].copy()
+    values, triples = np.empty(len(frames)), np.empty((len(frames), 3), dtype=np.int64)
+    kern.ascent(cols, clusters, frames, spatial._ASCENT_ITERS, values, triples)
+    count = spatial._ORIGIN_TRIPLES
+    candidates, seen = [cols.mean(axis=1)], set()
+    for r in np.argsort(-values, kind='stable'):
+        key = tuple(sorted(triples[r]))
+        if key not in seen and len(candidates) <= count:
+            seen.add(key)
+            candidates.append(spatial._meeting_point(cols, triples[r], frames[r]))
+
+    def pairs(origin):
+        radii = np.sort(np.linalg.norm(cols.T - origin, axis=1))[::-1]
+        i, j = np.triu_indices(len(radii))
+        return int(np.count_nonzero(radii[i] + 2 * radii[j] >= values.max()))
+
+    radii, local, got = spatial._pruning_origin(cols, frames, values, triples)
+    expected = [pairs(c) for c in candidates]
+    assert got == min(expected)
+    origin = cols[:, 0] - local[:, 0]
+    assert min(np.linalg.norm(origin - c) for c in candidates) < 1e-12
+    assert np.allclose(radii, np.linalg.norm(local, axis=0), atol=1e-14)
+
+
 @pytest.mark.parametrize('seed', range(10))
 def test_pair_count_matches_brute_force(seed):
     rng = np.random.default_rng(seed)
