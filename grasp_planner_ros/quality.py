@@ -36,7 +36,10 @@ per-finger bound certifies them exact (colinear opposed pairs; equilateral tripl
 L-infinity, equation 4); every other grasp solves two small linear programs.
 
 Force closure holds when the contact wrench edges ``(e, r x e)`` positively span R^3, i.e.
-the origin lies strictly inside their convex hull.
+the origin lies strictly inside their convex hull.  That is exactly Q1 > 0 and Q2 > 0, which
+is how it is computed: Q1 > 0 says every planar force is reached by some wrench of the cone,
+Q2 > 0 that pure moments of both signs are, and adding pure moments to the former reaches
+every wrench (the converse is immediate).
 """
 
 from dataclasses import dataclass
@@ -46,12 +49,10 @@ from typing import Optional
 
 import numpy as np
 from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InvalidParameterError, InvalidShapeError
 from .result import frozen_array
-from .tolerances import (ANGLE_TOL, REL_CATEGORY, REL_FORCE_CLOSURE, REL_LP_ZERO,
-                         REL_QUALITY_ZERO)
+from .tolerances import ANGLE_TOL, REL_CATEGORY, REL_LP_ZERO, REL_QUALITY_ZERO
 from .validation import as_point_array, check_fingers, check_friction, check_norm
 
 __all__ = ['GraspEvaluation', 'evaluate_grasp', 'q1_category_guaranteed']
@@ -214,7 +215,6 @@ def _evaluate(pts, nrm, mu, norm):
 
     tang = _perp(nrm)
     q1 = _q1(nrm, tang, mu, norm)
-    closure = _force_closure(unit, nrm, tang, mu)
     if pts.shape[0] == 2:
         geo = _two_finger_geometry(unit, nrm)
     else:
@@ -229,6 +229,7 @@ def _evaluate(pts, nrm, mu, norm):
         q2 = _q2_l1_vertices(unit, nrm, tang, mu)
     if q2 is None:
         q2 = _q2_lp(unit, nrm, tang, mu, norm)
+    closure = q1 > 0.0 and q2 > 0.0
     grip_center = frozen_array((centroid + spread * center) * mag, shape=(2,))
 
     def _length(value):
@@ -480,21 +481,3 @@ def _q2_lp(unit, nrm, tang, mu, norm):
             raise AssertionError(f'internal: Q2 linear program failed: {res.message}')
         best = min(best, -float(res.fun))
     return best if best > REL_LP_ZERO else 0.0
-
-
-# ----------------------------------------------------------------------------------------
-# Force closure
-# ----------------------------------------------------------------------------------------
-
-def _force_closure(unit, nrm, tang, mu):
-    """Whether the wrench edges (e, r x e) (unit frame) have the origin strictly inside."""
-    edges = np.vstack([nrm + mu * tang, nrm - mu * tang])
-    arms = np.vstack([unit, unit])
-    wrenches = np.column_stack([edges, _cross(arms, edges)])
-    scale = float(np.max(np.linalg.norm(wrenches, axis=1)))
-    try:
-        hull = ConvexHull(wrenches)
-    except (QhullError, ValueError):
-        return False                 # flat or degenerate: cannot positively span R^3
-    # Facets satisfy normal . x + offset <= 0 inside; the origin is at distance -offset.
-    return bool(np.all(hull.equations[:, -1] < -REL_FORCE_CLOSURE * scale))

@@ -25,7 +25,6 @@ __all__ = [
     'REL_DEGENERATE',
     'ANGLE_TOL',
     'REL_CATEGORY',
-    'REL_FORCE_CLOSURE',
     'REL_PLANARITY',
     'REL_EXACT',
     'REL_BOUND_ROUNDING',
@@ -44,10 +43,6 @@ ANGLE_TOL = 1e-7
 #: Distances between lines of action, relative to the grasp size, below which the lines are
 #: taken as coincident (colinear two-finger grasps, concurrent three-finger grasps).
 REL_CATEGORY = 1e-7
-
-#: Margin, relative to the wrench scale, by which the origin must be inside the grasp wrench
-#: set for the grasp to count as force closure.
-REL_FORCE_CLOSURE = 1e-9
 
 #: Out-of-plane distance, relative to the shape radius, allowed for points said to be planar.
 REL_PLANARITY = 1e-6

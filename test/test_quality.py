@@ -415,20 +415,25 @@ def test_force_closure_two_finger_cones():
     assert evaluate_grasp(p, n_in, mu).force_closure
 
 
-def test_force_closure_random_against_lp():
-    rng = np.random.default_rng(17)
+@pytest.mark.parametrize('norm', ['l1', 'linf'])
+def test_force_closure_random_against_lp(norm):
+    # Force closure is computed as Q1 > 0 and Q2 > 0; the oracle is the positive span of the
+    # wrench edges, by its own linear program.  Opposed pairs and zero friction included.
+    rng = np.random.default_rng(17 if norm == 'l1' else 18)
     seen = {True: 0, False: 0}
-    for _ in range(150):
+    for case in range(400):
         k = int(rng.integers(2, 4))
         p, n = random_grasp(rng, k)
+        if case % 6 == 0:
+            n[1] = -n[0]                              # an opposed pair
         mu = float(rng.choice([0.0, rng.uniform(0.0, 1.5)]))
         margin = oracle_closure_margin(p, n, mu)
         if 1e-10 < abs(margin) < 1e-6:
             continue                               # too close to the boundary to judge
-        got = evaluate_grasp(p, n, mu).force_closure
+        got = evaluate_grasp(p, n, mu, norm).force_closure
         assert got == (margin > 0), (p, n, mu, margin)
         seen[got] += 1
-    assert min(seen.values()) >= 10
+    assert min(seen.values()) >= 40
 
 
 # ------------------------------------------------------------------------------------------
