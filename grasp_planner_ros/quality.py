@@ -434,22 +434,30 @@ def _q2_l1_vertices(unit, nrm, tang, mu):
     e_j)``, valid when of one sign.  Returns None when some triple is nearly all-parallel
     (tiny or zero friction with parallel normals), leaving the case to the LP.
     """
-    edges = np.vstack([nrm + mu * tang, nrm - mu * tang])
-    arms = np.vstack([unit, unit])
-    moments = _cross(arms, edges)
-    tri = _EDGE_TRIPLES[unit.shape[0]]
-    e_i, e_j, e_l = edges[tri[:, 0]], edges[tri[:, 1]], edges[tri[:, 2]]
-    lam = np.column_stack([_cross(e_j, e_l), _cross(e_l, e_i), _cross(e_i, e_j)])
-    peak = np.max(np.abs(lam), axis=1)
-    if np.min(peak) <= ANGLE_TOL * (1.0 + mu * mu):
-        return None
-    lam *= np.where(lam.sum(axis=1) < 0.0, -1.0, 1.0)[:, None]
-    valid = np.all(lam >= -REL_QUALITY_ZERO * peak[:, None], axis=1)
-    lam = np.clip(lam[valid], 0.0, None)
-    values = np.einsum('ij,ij->i', lam, moments[tri[valid]]) / lam.sum(axis=1)
-    if values.size == 0:
+    # Plain Python floats: at most 20 triples of 6 edges, faster than array calls.
+    normal, tangent, arms = nrm.tolist(), tang.tolist(), unit.tolist() * 2
+    edges = ([(a + mu * c, b + mu * d) for (a, b), (c, d) in zip(normal, tangent)]
+             + [(a - mu * c, b - mu * d) for (a, b), (c, d) in zip(normal, tangent)])
+    moments = [p[0] * e[1] - p[1] * e[0] for p, e in zip(arms, edges)]
+    weights = []
+    for i, j, m in _EDGE_TRIPLES[unit.shape[0]].tolist():
+        (xi, yi), (xj, yj), (xm, ym) = edges[i], edges[j], edges[m]
+        lam = (xj * ym - yj * xm, xm * yi - ym * xi, xi * yj - yi * xj)
+        peak = max(abs(lam[0]), abs(lam[1]), abs(lam[2]))
+        if peak <= ANGLE_TOL * (1.0 + mu * mu):
+            return None
+        weights.append((lam, peak, (i, j, m)))
+    values = []
+    for lam, peak, triple in weights:
+        sign = -1.0 if lam[0] + lam[1] + lam[2] < 0.0 else 1.0
+        lam = [sign * w for w in lam]
+        if min(lam) < -REL_QUALITY_ZERO * peak:
+            continue
+        lam = [max(w, 0.0) for w in lam]
+        values.append(sum(w * moments[e] for w, e in zip(lam, triple)) / sum(lam))
+    if not values:
         return 0.0
-    best = min(max(0.0, float(values.max())), max(0.0, -float(values.min())))
+    best = min(max(0.0, max(values)), max(0.0, -min(values)))
     return best if best > REL_QUALITY_ZERO else 0.0
 
 
