@@ -118,7 +118,7 @@ def main():
     rows = []
     for path in sorted(MESH_DIR.glob('*.obj')) if MESH_DIR.is_dir() else []:
         pts = np.asarray(trimesh.load(path, force='mesh').vertices, dtype=np.float64)
-        rows.append(_row(path.stem, pts, 7))
+        rows.append(_row(path.stem, pts, 21))
         print(rows[-1], flush=True)
     rng = np.random.default_rng(0)
     for n in SIZES:

@@ -129,7 +129,16 @@ def _inner_planes(points, dirs, radius):
 
 def _kept_fraction(points, normals, offsets):
     """Return the fraction of *points* on or outside the polytope normals.x + offsets <= 0."""
-    return float(np.mean((normals @ points.T + offsets[:, None]).max(axis=0) >= 0.0))
+    if len(normals) <= 8:
+        # Few facets (2-D): a running maximum keeps the temporaries at one row of points.
+        top = points @ normals[0] + offsets[0]
+        for normal, offset in zip(normals[1:], offsets[1:]):
+            np.maximum(top, points @ normal + offset, out=top)
+    else:
+        block = normals @ points.T                      # (facets, rows): 3-D inputs are large
+        block += offsets[:, None]
+        top = block.max(axis=0)
+    return float(np.mean(top >= 0.0))
 
 
 def hull_vertices(local, radius):
