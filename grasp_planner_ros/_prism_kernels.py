@@ -299,7 +299,7 @@ def pruning_origin(cols, frames, values, triples, count, radii, ranked):
     """
     Pick the pruned enumeration's origin; return (origin (3,), pairs left by it).
 
-    Candidates: the centroid, then the meeting points (as in ``spatial._meeting_point``) of
+    Candidates: the centroid, then the least-squares meeting points of the face normal lines of
     the ascent's best ``count`` distinct triples (frames (s, 3, 3), values (s,), triples
     (s, 3)).  The one with the fewest pairs left to the radius test (:func:`pair_count`
     against the best value) wins; its radii |v - o| go to ``radii`` (h,).  ``ranked`` (h,)
@@ -903,25 +903,11 @@ def cluster_support(cols, clusters, u):
 
 
 @njit(cache=True, nogil=True)
-def resolve(cols, pool, offs, cnts, best, best_t):
-    """Return max(best, max P over the product of the three lists); update best_t."""
-    for i in range(cnts[0]):
-        a = pool[offs[0] + i]
-        for j in range(cnts[1]):
-            b = pool[offs[1] + j]
-            for k in range(cnts[2]):
-                c = pool[offs[2] + k]
-                val = triple_value(cols, a, b, c)
-                if val > best:
-                    best = val
-                    best_t[0], best_t[1], best_t[2] = a, b, c
-    return best
-
-
-@njit(cache=True, nogil=True)
 def resolve_pruned(cols, sqn, pool, offs, cnts, best, best_t, tmp, radius, slack, caps):
     """
-    :func:`resolve` for one box, skipping the triples whose bound over the box is below best.
+    Return max(best, max P over one box's candidate triples) and how many were scored.
+
+    Triples whose bound over the box is below best are skipped unscored.
 
     ``tmp`` holds the box's face normals (rows 0:3) and origin t (row 4) as left by
     :func:`evaluate_box`.  With w = v - t, the maximum of w_a.R e_0 + w_b.R e_1 + w_c.R e_2

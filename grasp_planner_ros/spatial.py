@@ -391,20 +391,6 @@ def _clustered(pts):
     return cols, order, clusters
 
 
-def _meeting_point(cols, triple, frame):
-    """
-    Return the least-squares meeting point of the normal lines of a triple's faces.
-
-    The lines pass through the contacts cols[:, triple] along u_k = R e_k; the point lies in
-    the contacts' mean plane normal to the axis (the system is singular along it).
-    """
-    u = _face_normals(frame[None])[0]
-    v = cols[:, triple].T
-    rhs = (v - np.einsum('ki,ki->k', v, u)[:, None] * u).sum(axis=0)
-    a = frame[:, 2]
-    return (rhs - 0.5 * (a @ rhs) * a) / 1.5
-
-
 def _pruning_origin(cols, frames, values, triples):
     """
     Return (radii, cols - origin, pairs) about the pruned enumeration's origin.

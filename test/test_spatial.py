@@ -146,6 +146,14 @@ def test_indexed_child_loops_match_enumeration(seed, monkeypatch):
     _check_forced_path(seed, 'branch_and_bound')
 
 
+def _meeting_point(cols, triple, frame):
+    """Least-squares meeting point of a triple's face-normal lines (v_k along u_k = R e_k)."""
+    u = (frame @ E.T).T
+    v = cols[:, triple].T
+    projections = np.eye(3)[None] - u[:, :, None] * u[:, None, :]
+    return np.linalg.solve(projections.sum(axis=0), np.einsum('kij,kj->i', projections, v))
+
+
 @pytest.mark.parametrize('seed', range(6))
 def test_pruning_origin_is_the_candidate_leaving_fewest_pairs(seed):
     # The compiled choice against numpy: the centroid and the meeting points of the best
@@ -163,7 +171,7 @@ def test_pruning_origin_is_the_candidate_leaving_fewest_pairs(seed):
         key = tuple(sorted(triples[r]))
         if key not in seen and len(candidates) <= count:
             seen.add(key)
-            candidates.append(spatial._meeting_point(cols, triples[r], frames[r]))
+            candidates.append(_meeting_point(cols, triples[r], frames[r]))
 
     def pairs(origin):
         radii = np.sort(np.linalg.norm(cols.T - origin, axis=1))[::-1]
