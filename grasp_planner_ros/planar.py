@@ -96,7 +96,7 @@ class TriangleSolution:
     outer_side: float
 
 
-def convex_hull_2d(points):
+def convex_hull_2d(points, noise=0.0):
     """
     Return the counter-clockwise hull vertices of *points*.
 
@@ -104,6 +104,10 @@ def convex_hull_2d(points):
     ----------
     points : (n, 2) float array, finite, any units
         Points, preferably centred near the origin (the caller's job, for accuracy).
+    noise : float
+        Absolute uncertainty of the coordinates, input units (0: exact).  Centred points
+        carry the rounding of the offset that was removed; a hull area below noise times the
+        points' size is then only that rounding, and counts as zero.
 
     Returns
     -------
@@ -128,7 +132,7 @@ def convex_hull_2d(points):
             raise DegenerateShapeError(
                 f'need at least 3 distinct points, got {count}') from None
         raise DegenerateShapeError('all points are collinear (zero area)') from None
-    if area <= REL_DEGENERATE * scale * scale:
+    if area <= max(REL_DEGENERATE * scale, noise) * scale:
         raise DegenerateShapeError('all points are collinear (zero area)')
     return vertices
 

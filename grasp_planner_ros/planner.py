@@ -25,7 +25,7 @@ from .errors import DegenerateShapeError, InvalidParameterError, InvalidShapeErr
 from .hull import hull_vertices
 from .quality import evaluate_grasp, q1_category_guaranteed
 from .result import frozen_array, GraspResult
-from .tolerances import REL_DEGENERATE, REL_PLANARITY
+from .tolerances import OFFSET_ROUNDING_ULPS, REL_DEGENERATE, REL_PLANARITY
 from .validation import as_point_array, check_fingers, check_friction, check_norm
 
 __all__ = ['plan_grasp', 'mesh_vertices']
@@ -104,7 +104,8 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1'):
     centre = (np.ones(points.shape[0]) @ points) / points.shape[0]
     local = points - centre
     if dimension == 2:
-        contacts2, normals2, extra = _plan_planar(local, fingers, mu, norm)
+        contacts2, normals2, extra = _plan_planar(local, fingers, mu, norm,
+                                                  _offset_noise(centre, local))
 
         def to_world(c2, n2, g2):
             return c2 + centre, n2, g2 + centre
@@ -113,9 +114,15 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1'):
     return _plan_spatial(local, centre, fingers, mu, norm, start)
 
 
-def _plan_planar(local, fingers, mu, norm):
+def _offset_noise(centre, local):
+    """Absolute rounding noise of centred points: ulps of the offset plus the size."""
+    magnitude = float(np.max(np.abs(centre))) + float(np.max(np.abs(local)))
+    return OFFSET_ROUNDING_ULPS * np.finfo(np.float64).eps * magnitude
+
+
+def _plan_planar(local, fingers, mu, norm, noise=0.0):
     """Solve in 2-D on centred points; return contacts, normals and extra fields."""
-    hull = planar.convex_hull_2d(local)
+    hull = planar.convex_hull_2d(local, noise)
     if fingers == 2:
         chord = planar.max_chord(hull)
         contacts = hull[chord.indices]
@@ -235,7 +242,8 @@ def _plan_flat(local, centre, normal, fingers, mu, norm, start, radius):
     pts2 = local @ basis.T
     if pts2.shape[0] < 3:
         raise DegenerateShapeError(f'need at least 3 distinct points, got {pts2.shape[0]}')
-    contacts2, normals2, extra = _plan_planar(pts2, fingers, mu, norm)
+    contacts2, normals2, extra = _plan_planar(pts2, fingers, mu, norm,
+                                              _offset_noise(centre, local))
 
     def to_world(c2, n2, g2):
         return (c2 @ basis + offset * normal + centre, n2 @ basis,

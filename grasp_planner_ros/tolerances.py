@@ -71,3 +71,10 @@ __all__ += ['REL_FLOAT32']
 #: Relative slack added to certified upper bounds (and to pruning tests) to absorb
 #: floating-point rounding in the closed-form Procrustes values and cap bounds.
 REL_BOUND_ROUNDING = 1e-12
+
+#: Centring removes an input's offset only to rounding: its coordinates carry about this many
+#: ulps of their magnitude (offset plus size) as noise, and a hull area within that noise
+#: times the shape's size counts as zero (collinear points far from the origin).
+OFFSET_ROUNDING_ULPS = 64.0
+
+__all__ += ['OFFSET_ROUNDING_ULPS']

@@ -91,6 +91,18 @@ def test_non_finite_coordinates_raise(pts, bad, row):
         plan_grasp(arr)
 
 
+@pytest.mark.parametrize('offset', [1.0, 1e3, 1e6])
+def test_collinear_points_far_from_the_origin_raise(offset):
+    # Centring leaves only the offset's rounding as area; it must not pass for a triangle
+    # (hypothesis found x = 0, y = 1, steps of 9.8e-9), while a real one that size plans.
+    step = 1e-8 * offset
+    line = np.array([[offset + t * step, offset + t * step] for t in (0.0, 1.0, 2.0)])
+    with pytest.raises(DegenerateShapeError, match='collinear'):
+        plan_grasp(line)
+    triangle = line + np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 3 * step]])
+    assert plan_grasp(triangle, fingers=3).outer_side > 0.0
+
+
 def test_huge_finite_coordinates_are_not_mistaken_for_infinite():
     # Their sum overflows, which must not be read as a non-finite input (nor warn), while the
     # row of a real infinity is still named.
