@@ -85,6 +85,16 @@ def triple_value(cols, a, b, c):
     return math.sqrt(tr + 2.0 * math.sqrt(cx * cx + cy * cy + cz * cz))
 
 
+@njit(cache=True, nogil=True, inline='always')
+def _score(cols, a, b, c, best, best_t):
+    """Return max(best, P(a, b, c)); write the triple to best_t (3,) when it is larger."""
+    p = triple_value(cols, a, b, c)
+    if p > best:
+        best_t[0], best_t[1], best_t[2] = a, b, c
+        return p
+    return best
+
+
 @njit(cache=True, nogil=True)
 def triple_frame(cols, a, b, c, out):
     """
@@ -417,11 +427,8 @@ def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs):
             for k in range(j, end):
                 if sharp and cx * x[k] + cy * y[k] + cz * z[k] + r2[k] < thr:
                     continue
-                p = triple_value(cols, i, j, k)
+                best = _score(cols, i, j, k, best, best_t)
                 work += 1.0
-                if p > best:
-                    best = p
-                    best_t[0], best_t[1], best_t[2] = i, j, k
     return best, True
 
 
@@ -960,12 +967,8 @@ def resolve_pruned(cols, sqn, pool, offs, cnts, best, best_t, tmp, radius, slack
             for k in range(cnts[2]):
                 if (pair + caps[2, k]) * grow < best:
                     continue
-                c = pool[offs[2] + k]
-                val = triple_value(cols, a, b, c)
+                best = _score(cols, a, b, pool[offs[2] + k], best, best_t)
                 scored += 1
-                if val > best:
-                    best = val
-                    best_t[0], best_t[1], best_t[2] = a, b, c
     return best, scored
 
 
