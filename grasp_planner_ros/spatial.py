@@ -393,7 +393,7 @@ def _clustered(pts):
 
 def _pruning_origin(cols, frames, values, triples):
     """
-    Return (radii, cols - origin, pairs) about the pruned enumeration's origin.
+    Return (origin (3,), radii (h,) about it, pairs) for the pruned enumeration.
 
     The candidates are the centroid and the meeting points of the ascent's best few distinct
     triples (two when the hull is large enough for the ascent's fewest starts); the one that
@@ -403,7 +403,7 @@ def _pruning_origin(cols, frames, values, triples):
     radii = np.empty(cols.shape[1])
     origin, pairs = _kernels().pruning_origin(cols, frames, values, triples, count, radii,
                                               np.empty(cols.shape[1]))
-    return radii, cols - origin[:, None], pairs
+    return origin, radii, pairs
 
 
 def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED_PAIRS,
@@ -440,21 +440,19 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
         # then the sum of its contacts' radii) or about the centroid; the one leaving fewest
         # pairs to the radius test prunes best (for symmetric shapes, with several optima, it
         # is not always the best triple's).  Its pair count predicts the enumeration's work.
-        radii, local, pairs = _pruning_origin(cols, frames, values, triples)
-        if pairs > pruned_pairs:
-            del radii, local                   # the branch and bound's memory comes next
-        else:
+        origin, radii, pairs = _pruning_origin(cols, frames, values, triples)
+        if pairs <= pruned_pairs:
             by_radius = np.argsort(-radii, kind='stable')
             found = np.full(3, -1, dtype=np.int64)
             value, done = kern.enumerate_pruned(
-                np.ascontiguousarray(local[:, by_radius]),
-                np.ascontiguousarray(radii[by_radius]), best, found, REL_BOUND_ROUNDING,
-                pruned_work, np.empty(h), np.empty((5, h)))
+                cols[:, by_radius] - origin[:, None], np.ascontiguousarray(radii[by_radius]),
+                best, found, REL_BOUND_ROUNDING, pruned_work, np.empty(h), np.empty((5, h)))
             if found[0] >= 0:
                 best, best_t = value, by_radius[found]
             if done:
                 return best, best, order[best_t]
-            del radii, local, by_radius
+            del by_radius
+        del radii                              # the branch and bound's memory comes next
     budget = _WORK_BUDGET
     pool_size = _POOL_PER_VERTEX * h + _POOL_MIN
     flags = np.empty(h + 3 * len(clusters), dtype=bool)

@@ -178,12 +178,11 @@ def test_pruning_origin_is_the_candidate_leaving_fewest_pairs(seed):
         i, j = np.triu_indices(len(radii))
         return int(np.count_nonzero(radii[i] + 2 * radii[j] >= values.max()))
 
-    radii, local, got = spatial._pruning_origin(cols, frames, values, triples)
+    origin, radii, got = spatial._pruning_origin(cols, frames, values, triples)
     expected = [pairs(c) for c in candidates]
     assert got == min(expected)
-    origin = cols[:, 0] - local[:, 0]
     assert min(np.linalg.norm(origin - c) for c in candidates) < 1e-12
-    assert np.allclose(radii, np.linalg.norm(local, axis=0), atol=1e-14)
+    assert np.allclose(radii, np.linalg.norm(cols.T - origin, axis=1), atol=1e-14)
 
 
 @pytest.mark.parametrize('seed', range(10))
