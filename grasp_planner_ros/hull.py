@@ -78,7 +78,9 @@ def prefilter(local, radius):
     # full one, so if even the sample mostly escapes it (surface meshes, spheres), the filter
     # cannot pay and the full pass over the input is skipped.
     sample = local[::max(1, n // _SAMPLE_ROWS)]
-    planes = _inner_planes(sample, dirs, radius)
+    proj = dirs @ sample.T
+    planes = _inner_planes(sample, np.concatenate([proj.argmax(axis=1), proj.argmin(axis=1)]),
+                           radius)
     if planes is None or _kept_fraction(sample, *planes) > _SAMPLE_MAX_KEPT:
         return local
     # Extreme points along +/- each direction, chunk by chunk: (directions, rows) blocks keep
@@ -99,12 +101,10 @@ def prefilter(local, radius):
         better = v_lo < best_lo
         best_lo[better], arg_lo[better] = v_lo[better], i_lo[better] + lo
     idx = np.unique(np.concatenate([arg_hi, arg_lo]))
-    try:
-        inner = ConvexHull(local[idx])
-    except QhullError:   # flat fan of extremes: no safe filter, keep everything
+    planes = _inner_planes(local, idx, radius)
+    if planes is None:   # flat fan of extremes: no safe filter, keep everything
         return local
-    normals = inner.equations[:, :-1]
-    offsets = inner.equations[:, -1] + _FILTER_MARGIN * radius
+    normals, offsets = planes
     keep = np.empty(n, dtype=bool)
     # Rows per block so that a (facets, rows) block is at most the size of the input.
     rows = max(_MIN_FILTER[2], min(_CHUNK_ROWS, (n * dim) // len(normals)))
@@ -116,12 +116,14 @@ def prefilter(local, radius):
     return local[keep]   # a copy of the survivors only: few, unless all are hull vertices
 
 
-def _inner_planes(points, dirs, radius):
-    """Return (normals, offsets) of the hull of the extremes of *points*, or None if flat."""
-    proj = dirs @ points.T
-    idx = np.unique(np.concatenate([proj.argmax(axis=1), proj.argmin(axis=1)]))
+def _inner_planes(points, extremes, radius):
+    """
+    Return (normals, offsets) of the hull of points[extremes], or None if it is flat.
+
+    Facets satisfy normals.x + offsets <= 0 inside, offsets relaxed by the filter's margin.
+    """
     try:
-        inner = ConvexHull(points[idx])
+        inner = ConvexHull(points[np.unique(extremes)])
     except QhullError:
         return None
     return inner.equations[:, :-1], inner.equations[:, -1] + _FILTER_MARGIN * radius

@@ -201,11 +201,6 @@ def _procrustes_frames(va, vb, vc):
     return frames
 
 
-def _face_normals(frames):
-    """Return u_k = R e_k, (n, 3, 3) with face index on axis 1, for frames (n, 3, 3)."""
-    return np.einsum('nij,kj->nki', frames[:, :, :2], _E2)
-
-
 def _enumerate_triples(pts, chunk):
     """
     Return (best value, (3,) best triple) over all multisets i <= j <= k (numpy, the oracle).
