@@ -19,6 +19,7 @@ Run ``.venv/bin/python benchmarks/bench_spatial.py``; prints a Markdown table an
 ``benchmarks/results_spatial.md``.
 """
 
+import os
 from pathlib import Path
 import statistics
 import sys
@@ -41,6 +42,7 @@ except ImportError:                       # planner not there yet: hull + solver
 
 MESH_DIR = ROOT.parent / 'shared' / 'meshes'
 ENUM_CAP_S = 20.0           # run the enumeration in full only below this estimate
+THREADS_ENV = 'GRASP_PLANNER_THREADS'
 SIZES = (1000, 10000, 100000, 1000000)
 
 
@@ -80,13 +82,31 @@ def _enumeration_ms(hv):
     return 1e3 * (time.perf_counter() - t), False
 
 
+def _one_thread_plan(pts):
+    """Plan with the search in one thread (the environment override of the default)."""
+    saved = os.environ.get(THREADS_ENV)
+    os.environ[THREADS_ENV] = '1'
+    try:
+        return _plan(pts)
+    finally:
+        if saved is None:
+            del os.environ[THREADS_ENV]
+        else:
+            os.environ[THREADS_ENV] = saved
+
+
 def _row(name, pts, repeats):
     hull = ConvexHull(pts)
     hv = pts[hull.vertices]
-    sol = spatial.max_circumscribing_prism(hv, distinct=True)      # also warms the kernels
-    hull_ms, solve_ms, plan_ms = _interleaved_ms(
-        (lambda: ConvexHull(pts), lambda: spatial.max_circumscribing_prism(hv, distinct=True),
-         lambda: _plan(pts)), repeats)
+    # The planner's choice: a second thread only when its work space fits in the input.
+    threads = (spatial.default_threads() if spatial.thread_bytes(len(hv)) <= pts.nbytes
+               else 1)
+    sol = spatial.max_circumscribing_prism(hv, distinct=True, threads=threads)   # warm-up
+    _one_thread_plan(pts)
+    hull_ms, solve_ms, plan_ms, plan1_ms = _interleaved_ms(
+        (lambda: ConvexHull(pts),
+         lambda: spatial.max_circumscribing_prism(hv, distinct=True, threads=threads),
+         lambda: _plan(pts), lambda: _one_thread_plan(pts)), repeats)
     enum_ms, est = _enumeration_ms(hv)
     tracemalloc.start()
     _plan(pts)
@@ -94,8 +114,8 @@ def _row(name, pts, repeats):
     tracemalloc.stop()
     gap = (sol.upper_bound - sol.outer_side) / sol.outer_side
     enum_txt = f'{enum_ms:.4g}' + (' (est.)' if est else '')
-    return (f'| {name} | {len(pts)} | {len(hv)} | {hull_ms:.2f} | {solve_ms:.2f} | '
-            f'{plan_ms:.2f} | {plan_ms / hull_ms:.2f} | {enum_txt} | '
+    return (f'| {name} | {len(pts)} | {len(hv)} | {hull_ms:.2f} | {threads} | {solve_ms:.2f} | '
+            f'{plan_ms:.2f} | {plan_ms / hull_ms:.2f} | {plan1_ms / hull_ms:.2f} | {enum_txt} | '
             f'{enum_ms / solve_ms:.3g} | {peak / pts.nbytes:.2f} | {gap:.1e} |')
 
 
@@ -107,12 +127,14 @@ def main():
         f'# 3-D prism solver benchmark ({plan_note})',
         '',
         'Times are medians in ms (hull, solver and plan timed in alternation, so one load);',
-        "memory is the tracemalloc peak of one plan divided by the input array's bytes;",
+        'threads = search threads of the plan (a second one only when its work space fits in',
+        'the input); plan/hull (1 thread) = the plan with the search in one thread; memory is',
+        "the tracemalloc peak of one plan divided by the input array's bytes;",
         'gap = (upper_bound - outer_side) / outer_side.',
         '',
-        '| shape | n | hull vertices | ConvexHull ms | solver ms | plan ms | plan/hull |'
-        ' enumeration ms | speed-up | peak mem / input | gap |',
-        '|---|---|---|---|---|---|---|---|---|---|---|',
+        '| shape | n | hull vertices | ConvexHull ms | threads | solver ms | plan ms | plan/hull |'
+        ' plan/hull (1 thread) | enumeration ms | speed-up | peak mem / input | gap |',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     print('\n'.join(lines), flush=True)
     rows = []

@@ -369,13 +369,16 @@ def pruning_origin(cols, frames, values, triples, count, radii, ranked):
 
 
 @njit(cache=True, nogil=True)
-def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs):
+def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs, first, step):
     """
-    Return (max(best, max P over the multisets i <= j <= k), done) with bound pruning.
+    Return (max(best, max P over the multisets i <= j <= k), stop) with bound pruning.
 
-    best_t is updated to the best triple.  ``done`` is False when the work (10 per row of
-    pairs plus one per scored triple) passed ``budget`` first: the value is then only a
-    lower bound.
+    Only the rows i = first, first + step, ... are searched (threads share the rows out).
+
+    best_t is updated to the best triple.  ``stop`` is -1 when the search is complete, else
+    the first row i not searched because the work (in units of about 10 ns: one per scored
+    triple, a sixth per pair computed, 10 per pair kept plus a tenth per third vertex
+    tested) passed ``budget``: the value is then only a lower bound over the rows before.
 
     ``cols`` (3, h) holds the vertices minus an origin o, ordered by ``radii`` = |v - o|
     descending; ``best`` is a lower bound (attained).  P does not depend on o, and by the
@@ -402,20 +405,21 @@ def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs):
     for k in range(h):
         r2[k] = radii[k] * radii[k]
     work = 0.0
-    for i in range(h):
+    for i in range(first, h, step):
         if work > budget:
-            return best, False
+            return best, i
         if 3.0 * radii[i] * grow < best:
             break
         # The j loop stops once r_i + 2 r_j cannot reach best (radii decrease).
         jend = _last_reaching(radii, i, h, radii[i], 2.0, best / grow) + 1
         _pair_rows(x, y, z, i, i, jend, pairs)
+        work += (jend - i) / 6.0
         for j in range(i, jend):
             p2, s2 = pairs[0, j - i], pairs[1, j - i]
             if (p2 + radii[j]) * grow < best:
                 continue
             end = _last_reaching(radii, j, h, p2, 1.0, best / grow) + 1
-            work += 10.0
+            work += 10.0 + 0.1 * (end - j)
             tau = best / loose - p2 + s2
             sharp = s2 > 1e-3 * p2 and tau > 0.0
             c = 2.0 * s2
@@ -429,7 +433,7 @@ def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs):
                     continue
                 best = _score(cols, i, j, k, best, best_t)
                 work += 1.0
-    return best, True
+    return best, -1
 
 
 @njit(cache=True, nogil=True)

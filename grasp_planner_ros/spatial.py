@@ -71,19 +71,29 @@ vectorised test; nothing that could beat L is skipped.  The origin is the centro
 meeting point of one of the ascent's best triples, whichever leaves the fewest pairs to the
 radius test; that count predicts the work, and the enumeration runs only when it is small
 (``_PRUNED_PAIRS``), handing its best triple to the boxes if it runs out of work.
+
+Both searches can be shared out to threads (the compiled loops release the GIL): the root
+boxes, or the enumeration's rows past its first few, are dealt out in turn, each thread
+with its own work space and its share of the work budget, all starting from the ascent's
+lower bound.  The answer is the largest of theirs, and the search is complete only when
+every share is, so exactness does not depend on the thread count.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 import math
+import numbers
+import os
+import threading
 
 import numpy as np
 
-from .errors import DegenerateShapeError
+from .errors import DegenerateShapeError, InvalidParameterError
 from .tolerances import REL_BOUND_ROUNDING, REL_DEGENERATE
 from .validation import as_point_array
 
-__all__ = ['PrismSolution', 'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value',
-           'warm_up']
+__all__ = ['MAX_THREADS', 'PrismSolution', 'default_threads', 'max_circumscribing_prism',
+           'prism_enumeration', 'procrustes_value', 'thread_bytes', 'warm_up']
 
 _SQRT3 = math.sqrt(3.0)
 _SIDE_PER_SUPPORT = 2.0 / _SQRT3
@@ -95,9 +105,12 @@ _E2.setflags(write=False)
 _ENUM_MAX = 120
 #: Hulls with at most this many vertices may be enumerated with bound pruning after the
 #: ascent, when the radius test leaves at most ``_PRUNED_PAIRS`` pairs (then that is faster
-#: than the branch and bound); past ``_PRUNED_WORK`` (rows and scored triples, a few
-#: milliseconds) it hands its best triple to the branch and bound instead.
+#: than the branch and bound); past ``_PRUNED_WORK`` (work units of about 10 ns, see the
+#: kernel: a few milliseconds) it hands its best triple to the branch and bound instead.
 _PRUNED_MAX, _PRUNED_PAIRS, _PRUNED_WORK = 1000, 20000, 3.0e5
+#: Work of the pruned enumeration's first rows, searched in the calling thread before the
+#: rest is shared out to the threads (about 0.5 ms: waking a thread costs about 0.1 ms).
+_PRUNED_SERIAL_WORK = 6.0e4
 #: Distinct ascent triples whose meeting points are tried as the pruned enumeration's origin.
 _ORIGIN_TRIPLES = 6
 #: Triples scored per batch by the numpy enumeration (bounds its memory).
@@ -402,14 +415,16 @@ def _pruning_origin(cols, frames, values, triples):
 
 
 def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED_PAIRS,
-           pruned_work=_PRUNED_WORK):
+           pruned_work=_PRUNED_WORK, threads=None, pruned_serial=_PRUNED_SERIAL_WORK):
     """
     Return (value, upper, triple) of max F for unit-radius points (h, 3).
 
     Up to ``enum_max`` vertices: the enumeration.  Else, after the ascent and up to
     ``pruned_max`` vertices, the pruned enumeration when the radius test leaves at most
     ``pruned_pairs`` pairs, stopped after ``pruned_work`` (its best triple then seeds the
-    branch and bound); else the branch and bound.
+    branch and bound); else the branch and bound.  Both share their rows or root boxes out
+    to ``threads`` threads (None: :func:`default_threads`), each with its share of the work;
+    the pruned enumeration only past its first ``pruned_serial`` work.
     """
     kern = _kernels()
     h = len(pts)
@@ -418,6 +433,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
         value = kern.enumerate_triples(np.ascontiguousarray(pts.T, dtype=float), best_t,
                                        np.empty(h))
         return value, value, best_t
+    threads = default_threads() if threads is None else threads
     cols, order, clusters = _clustered(np.asarray(pts, dtype=float))
     sqn = np.einsum('ij,ij->j', cols, cols)
     # The ascent climbs from an evenly spread subset of the root centres.
@@ -438,17 +454,65 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
         origin, radii, pairs = _pruning_origin(cols, frames, values, triples)
         if pairs <= pruned_pairs:
             by_radius = np.argsort(-radii, kind='stable')
-            found = np.full(3, -1, dtype=np.int64)
-            value, done = kern.enumerate_pruned(
-                cols[:, by_radius] - origin[:, None], np.ascontiguousarray(radii[by_radius]),
-                best, found, REL_BOUND_ROUNDING, pruned_work, np.empty(h), np.empty((5, h)))
-            if found[0] >= 0:
-                best, best_t = value, by_radius[found]
-            if done:
+            shifted = cols[:, by_radius] - origin[:, None]
+            sorted_radii = np.ascontiguousarray(radii[by_radius])
+            del radii
+
+            def rows(share):
+                first, step, budget, floor = share
+                found = np.full(3, -1, dtype=np.int64)
+                value, stop = kern.enumerate_pruned(
+                    shifted, sorted_radii, floor, found, REL_BOUND_ROUNDING, budget,
+                    np.empty(h), np.empty((5, h)), first, step)
+                return value, found, stop
+
+            # The first rows in this thread (most inputs finish there: a second thread's
+            # wake-up would cost more than it saves), the rest shared out.
+            serial = min(pruned_work, pruned_serial)
+            outcomes = [rows((0, 1, serial, best))]
+            stop = outcomes[0][2]
+            if 0 <= stop and serial < pruned_work:
+                rest = (pruned_work - serial) / threads
+                floor = max(best, outcomes[0][0])
+                outcomes += _in_threads(rows, [(stop + t, threads, rest, floor)
+                                               for t in range(threads)])
+            for value, found, stop in outcomes:
+                if found[0] >= 0 and value > best:
+                    best, best_t = value, by_radius[found]
+            # Complete when the last phase (the first alone, or every share of the second)
+            # searched all its rows.
+            last = outcomes[1:] if len(outcomes) > 1 else outcomes
+            if all(o[2] < 0 for o in last):
                 return best, best, order[best_t]
-            del by_radius
-        del radii                              # the branch and bound's memory comes next
-    budget = _WORK_BUDGET
+            del by_radius, shifted, sorted_radii
+        else:
+            del radii                          # the branch and bound's memory comes next
+
+    def boxes(first):
+        return _branch_and_bound(cols, sqn, clusters, first, threads, best, best_t.copy(),
+                                 _WORK_BUDGET / threads)
+
+    upper = best
+    for status, value, found, open_bound in _in_threads(boxes, range(threads)):
+        if value > best:
+            best, best_t = value, found
+        if status != kern.DONE:
+            # Supports of unit-radius points are at most 1, so 3 bounds F whatever the boxes
+            # say.
+            upper = max(upper, min(open_bound, 3.0))
+    return best, max(best, upper), order[best_t]
+
+
+def _branch_and_bound(cols, sqn, clusters, first, step, best, best_t, budget):
+    """
+    Run the branch and bound over the root boxes first, first + step, ...; own work space.
+
+    Returns (status, best, best_t, largest open bound when not done).  The candidate pool
+    doubles when it fills, up to its ceiling.
+    """
+    kern = _kernels()
+    h = cols.shape[1]
+    roots, root_frames = _root_share(first, step)
     pool_size = _POOL_PER_VERTEX * h + _POOL_MIN
     flags = np.empty(h + 3 * len(clusters), dtype=bool)
     work = np.empty((3, h))
@@ -457,26 +521,119 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
     istack = np.empty((_STACK_MAX, 6), dtype=np.int64)
     gbuf = np.empty((4, min(h, _GATHER_MAX)))
     caps = np.empty(gbuf.shape[1])
-    root_bounds = np.empty(len(_ROOT_CEN))
+    root_bounds = np.empty(len(roots))
     result = np.zeros(4)
     while True:
         pool = np.empty(pool_size, dtype=_INDEX)
         status, best = kern.branch_and_bound(
-            cols, sqn, ibuf, clusters, _ROOT_CEN, _ROOT_FRAMES, math.pi / _ROOT_GRID, _D3,
+            cols, sqn, ibuf, clusters, roots, root_frames, math.pi / _ROOT_GRID, _D3,
             _DOMAIN_MIN_RADIUS, REL_BOUND_ROUNDING, _RESOLVE_MAX_TRIPLES, budget, best, best_t,
             pool, fstack, istack, work, flags, gbuf, caps, root_bounds, result)
         if status != kern.POOL_FULL or pool_size >= _POOL_MAX_PER_VERTEX * h + _POOL_MIN:
             break
         del pool
         pool_size *= 2
-    best_t = order[best_t]
-    if status == kern.DONE:
-        return best, best, best_t
-    # Supports of unit-radius points are at most 1, so 3 bounds F whatever the boxes say.
-    return best, max(best, min(float(result[1]), 3.0)), best_t
+    return status, best, best_t, float(result[1])
 
 
-def max_circumscribing_prism(points, distinct=False):
+def thread_bytes(h):
+    """
+    Return the bytes of work space one thread of the search over h hull vertices allocates.
+
+    The branch and bound's (the larger; the pruned enumeration needs 48 h): the initial
+    candidate pool, scratch rows, flags, stacks, gather buffer and root bounds, as
+    :func:`_branch_and_bound` allocates them.  Each thread past the first adds this much.
+    """
+    index = np.dtype(_INDEX).itemsize
+    gather = min(h, _GATHER_MAX)
+    clusters = -(-h // _CLUSTER)
+    return (index * (_POOL_PER_VERTEX * h + _POOL_MIN) + 8 * 3 * h + (h + 3 * clusters)
+            + index * h + 8 * 5 * _STACK_MAX + 8 * 6 * _STACK_MAX + 8 * 5 * gather
+            + 8 * len(_ROOT_CEN))
+
+
+def _root_share(first, step):
+    """
+    Return the root boxes first, first + step, ... (centres, frames): contiguous, cached.
+
+    Always copies: the kernels then see writable arrays whatever the share (a read-only
+    array would be a new type to numba, compiled again).
+    """
+    key = (first, step)
+    if key not in _ROOT_SHARES:
+        _ROOT_SHARES[key] = (np.array(_ROOT_CEN[first::step]),
+                             np.array(_ROOT_FRAMES[first::step]))
+    return _ROOT_SHARES[key]
+
+
+#: Root-box shares by (first, step), built on first use.
+_ROOT_SHARES = {}
+
+
+def default_threads():
+    """
+    Return the threads a 3-D solve uses by default: the usable cores, at most ``MAX_THREADS``.
+
+    The compiled loops release the GIL, so the root boxes (or the pruned enumeration's rows)
+    are searched in parallel.  ``GRASP_PLANNER_THREADS`` in the environment overrides it.
+    """
+    env = os.environ.get('GRASP_PLANNER_THREADS', '').strip()
+    if env:
+        try:
+            return max(1, min(MAX_THREADS, int(env)))
+        except ValueError:
+            pass
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:                    # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(MAX_THREADS, cores))
+
+
+#: Most threads a 3-D solve shares its search out to.
+MAX_THREADS = 2
+
+
+def _in_threads(fn, args):
+    """Return [fn(a) for a in args], the first in this thread and the others in the pool."""
+    args = list(args)
+    if len(args) == 1:
+        return [fn(args[0])]
+    pool = _thread_pool(len(args) - 1)
+    futures = [pool.submit(fn, a) for a in args[1:]]
+    try:
+        first = fn(args[0])
+    finally:
+        rest = [f.result() for f in futures]
+    return [first] + rest
+
+
+def _thread_pool(workers):
+    """Return the shared worker pool (created on first use, grown when more are needed)."""
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None or _POOL[0] < workers:
+            if _POOL is not None:
+                _POOL[1].shutdown(wait=False)
+            _POOL = (workers, ThreadPoolExecutor(max_workers=workers,
+                                                 thread_name_prefix='grasp_prism'))
+        return _POOL[1]
+
+
+def _forget_pool():
+    """Drop the pool in a forked child: its worker threads were not forked with it."""
+    global _POOL, _POOL_LOCK
+    _POOL = None
+    _POOL_LOCK = threading.Lock()
+
+
+_POOL = None
+_POOL_LOCK = threading.Lock()
+if hasattr(os, 'register_at_fork'):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
+def max_circumscribing_prism(points, distinct=False, threads=None):
     """
     Return the exact maximum circumscribing equilateral prism of a 3-D point set.
 
@@ -489,6 +646,9 @@ def max_circumscribing_prism(points, distinct=False):
     distinct : bool
         The points are known to be pairwise distinct (hull vertices from qhull): skip the
         de-duplication (a sort of the rows).  Duplicates would stay correct, only slower.
+    threads : int or None
+        Threads the search is shared out to (at least 1; None: :func:`default_threads`).
+        The answer is the same; only the wall time changes.
 
     Returns
     -------
@@ -500,8 +660,15 @@ def max_circumscribing_prism(points, distinct=False):
         If ``points`` is not a finite (h, 3) array.
     DegenerateShapeError
         If there are fewer than 4 points or they are (numerically) coplanar.
+    InvalidParameterError
+        If ``threads`` is not None or a positive integer.
 
     """
+    if threads is not None:
+        if (isinstance(threads, bool) or not isinstance(threads, numbers.Integral)
+                or threads < 1):
+            raise InvalidParameterError(f'threads must be a positive integer, got {threads!r}')
+        threads = int(threads)
     pts = as_point_array(points, dims=(3,))
     if len(pts) < 4:
         raise DegenerateShapeError(f'need at least 4 non-coplanar points, got {len(pts)}')
@@ -516,7 +683,7 @@ def max_circumscribing_prism(points, distinct=False):
     else:
         uniq, inverse_first = np.unique(unit, axis=0, return_index=True)
     _check_volume(uniq)
-    value, upper, triple = _solve(uniq)
+    value, upper, triple = _solve(uniq, threads=threads)
     # The Procrustes frame of the winning triple (closed-form polar factor, compiled).
     frame = np.empty((3, 3))
     _kernels().triple_frame(np.ascontiguousarray(uniq[triple].T), 0, 1, 2, frame)

@@ -21,7 +21,7 @@ import subprocess
 import sys
 
 from grasp_planner_ros import (DegenerateShapeError, InvalidParameterError, InvalidShapeError,
-                               plan_grasp, ShapeLoadError)
+                               plan_grasp, ShapeLoadError, spatial)
 from grasp_planner_ros.shapes import load_shape
 import numpy as np
 from oracles import triangle_oracle
@@ -213,3 +213,30 @@ def test_real_meshes_through_the_cli():
         data = json.loads(out.stdout)
         assert data['force_closure'] and data['category'] == 'equilateral', path.name
         assert data['inner_side'] <= 1e-6 * data['outer_side'], path.name
+
+
+def test_second_thread_only_within_the_input_size(monkeypatch):
+    # A second search thread brings its own work space (spatial.thread_bytes): the planner
+    # spends it only while that is within the input's size.
+    seen = []
+    real = spatial.max_circumscribing_prism
+
+    def spy(points, distinct=False, threads=None):
+        seen.append((len(points), threads))
+        return real(points, distinct=distinct, threads=threads)
+
+    monkeypatch.setattr(spatial, 'max_circumscribing_prism', spy)
+    rng = np.random.default_rng(3)
+    sphere = rng.normal(size=(1000, 3))
+    sphere /= np.linalg.norm(sphere, axis=1, keepdims=True)
+    plan_grasp(sphere, fingers=3)
+    assert seen[-1] == (1000, 1)
+    assert spatial.thread_bytes(1000) > sphere.nbytes
+    inside = rng.normal(size=(20000, 3))
+    inside *= 0.5 / np.linalg.norm(inside, axis=1, keepdims=True).max()
+    solid = np.concatenate([sphere[:300], inside])
+    result = plan_grasp(solid, fingers=3)
+    assert seen[-1] == (300, None)
+    assert spatial.thread_bytes(300) <= solid.nbytes
+    alone = real(sphere[:300], threads=1)
+    assert result.outer_side == pytest.approx(alone.outer_side, rel=1e-9)

@@ -15,10 +15,14 @@
 """The exact 3-D prism solver against the O(h^3) enumeration, known answers and Lemma 3."""
 
 import math
+import multiprocessing
+import os
 from pathlib import Path
+import tracemalloc
 
 from grasp_planner_ros import spatial
-from grasp_planner_ros.errors import DegenerateShapeError, InvalidShapeError
+from grasp_planner_ros.errors import (
+    DegenerateShapeError, InvalidParameterError, InvalidShapeError)
 from grasp_planner_ros.tolerances import REL_EXACT
 import numpy as np
 import pytest
@@ -127,16 +131,18 @@ FORCE_PRUNED = {'pruned_max': 10 ** 6, 'pruned_pairs': math.inf, 'pruned_work': 
 
 @pytest.mark.parametrize('seed', range(0, 240, 2))
 @pytest.mark.parametrize('path', ['branch_and_bound', 'pruned_enumeration'])
-def test_solver_paths_match_enumeration(seed, path):
+@pytest.mark.parametrize('threads', [1, 2])
+def test_solver_paths_match_enumeration(seed, path, threads):
     # Small hulls take the outright enumeration in the public function; force each of the
-    # two other paths here.
-    _check_forced_path(seed, path)
+    # two other paths here, in one thread and shared out to two (from the first row).
+    _check_forced_path(seed, path, threads)
 
 
 @pytest.mark.parametrize('seed', range(3, 240, 8))
-def test_pruned_enumeration_hands_over_to_branch_and_bound(seed):
+@pytest.mark.parametrize('threads', [1, 2])
+def test_pruned_enumeration_hands_over_to_branch_and_bound(seed, threads):
     # Out of work at once, the pruned enumeration's best seeds the branch and bound.
-    _check_forced_path(seed, 'handover')
+    _check_forced_path(seed, 'handover', threads)
 
 
 @pytest.mark.parametrize('seed', range(1, 240, 8))
@@ -239,20 +245,24 @@ def test_larger_hulls_every_path_matches_enumeration(seed):
     expected = spatial.prism_enumeration(pts)[0]
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
-    for forced in ({'pruned_max': 3}, FORCE_PRUNED, dict(FORCE_PRUNED, pruned_work=50.0)):
-        value, upper, triple = spatial._solve(local / radius, enum_max=3, **forced)
-        assert value * 2 / np.sqrt(3) * radius == pytest.approx(expected, rel=REL_EXACT)
-        assert upper - value <= REL_EXACT * value
+    for forced in ({'pruned_max': 3}, FORCE_PRUNED, dict(FORCE_PRUNED, pruned_work=50.0),
+                   dict(FORCE_PRUNED, pruned_work=3000.0, pruned_serial=1000.0)):
+        for threads in (1, 2):
+            value, upper, triple = spatial._solve(local / radius, enum_max=3, threads=threads,
+                                                  **forced)
+            assert value * 2 / np.sqrt(3) * radius == pytest.approx(expected, rel=REL_EXACT)
+            assert upper - value <= REL_EXACT * value
 
 
-def _check_forced_path(seed, path):
+def _check_forced_path(seed, path, threads=1):
     pts = _random_polytope(seed)
     expected = spatial.prism_enumeration(pts)[0]
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
     forced = {'pruned_enumeration': FORCE_PRUNED, 'branch_and_bound': {'pruned_max': 3},
               'handover': dict(FORCE_PRUNED, pruned_work=0.0)}[path]
-    value, upper, triple = spatial._solve(local / radius, enum_max=3, **forced)
+    value, upper, triple = spatial._solve(local / radius, enum_max=3, threads=threads,
+                                          pruned_serial=0.0, **forced)
     scale = 2 / np.sqrt(3) * radius
     assert value * scale == pytest.approx(expected, rel=REL_EXACT)
     assert upper >= value
@@ -540,3 +550,82 @@ def test_cached_grids_are_read_only_and_in_domain():
     assert np.array_equal(spatial._ROOT_CEN, spatial._grid(spatial._ROOT_GRID))
     expected = Rotation.from_rotvec(np.array(spatial._ROOT_CEN)).as_matrix()
     assert np.allclose(spatial._ROOT_FRAMES, expected)
+
+
+@pytest.mark.parametrize('threads', [0, -1, 1.5, True, '2', None])
+def test_threads_must_be_a_positive_integer(threads):
+    pts = _random_polytope(5)
+    if threads is None:
+        assert spatial.max_circumscribing_prism(pts, threads=threads).outer_side > 0
+        return
+    with pytest.raises(InvalidParameterError, match='threads must be a positive integer'):
+        spatial.max_circumscribing_prism(pts, threads=threads)
+
+
+def test_thread_count_gives_the_same_prism():
+    # A hull past the pruned enumeration's range takes the shared-out branch and bound.
+    rng = np.random.default_rng(21)
+    pts = rng.normal(size=(1500, 3))
+    pts *= (1.0, 0.6, 0.3) / np.linalg.norm(pts, axis=1, keepdims=True)
+    hull = _hull(pts * (1.0 + 0.001 * rng.normal(size=(len(pts), 1))))
+    assert len(hull) > spatial._PRUNED_MAX
+    one = spatial.max_circumscribing_prism(hull, threads=1)
+    for threads in (2, np.int64(2), 3):
+        got = spatial.max_circumscribing_prism(hull, threads=threads)
+        assert got.outer_side == pytest.approx(one.outer_side, rel=REL_EXACT)
+        assert got.upper_bound - got.outer_side <= REL_EXACT * got.outer_side
+
+
+def test_default_threads_follows_the_environment(monkeypatch):
+    monkeypatch.setenv('GRASP_PLANNER_THREADS', '1')
+    assert spatial.default_threads() == 1
+    monkeypatch.setenv('GRASP_PLANNER_THREADS', '64')
+    assert spatial.default_threads() == spatial.MAX_THREADS
+    monkeypatch.setenv('GRASP_PLANNER_THREADS', 'lots')
+    assert 1 <= spatial.default_threads() <= spatial.MAX_THREADS
+    monkeypatch.delenv('GRASP_PLANNER_THREADS')
+    assert 1 <= spatial.default_threads() <= min(spatial.MAX_THREADS, os.cpu_count())
+
+
+@pytest.mark.parametrize('count', [130, 600, 2500])
+def test_thread_bytes_is_what_a_thread_allocates(count):
+    # The planner decides on threads from thread_bytes: it must track the allocations.
+    rng = np.random.default_rng(count)
+    pts = rng.normal(size=(count, 3))
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+    cols, _, clusters = spatial._clustered(pts)
+    sqn = np.einsum('ij,ij->j', cols, cols)
+    spatial._branch_and_bound(cols, sqn, clusters, 0, 2, 2.9, np.zeros(3, np.int64), 1e3)
+    tracemalloc.start()
+    try:
+        spatial._branch_and_bound(cols, sqn, clusters, 0, 2, 2.9, np.zeros(3, np.int64), 1e3)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    expected = spatial.thread_bytes(count)
+    assert expected <= peak <= expected + 4096
+
+
+def _plan_in_child(hull, queue):
+    queue.put(spatial.max_circumscribing_prism(hull, threads=2).outer_side)
+
+
+def test_threads_work_in_a_forked_child():
+    # The worker pool's threads do not survive a fork: a child must make its own, not wait
+    # forever on the parent's.
+    rng = np.random.default_rng(4)
+    pts = rng.normal(size=(1300, 3))
+    hull = pts / np.linalg.norm(pts, axis=1, keepdims=True) * (1.0, 0.7, 0.4)
+    here = spatial.max_circumscribing_prism(hull, threads=2).outer_side
+    ctx = multiprocessing.get_context('fork')
+    queue = ctx.Queue()
+    child = ctx.Process(target=_plan_in_child, args=(hull, queue))
+    child.start()
+    try:
+        got = queue.get(timeout=120)
+    finally:
+        child.join(timeout=30)
+        if child.is_alive():
+            child.kill()
+    assert child.exitcode == 0
+    assert got == pytest.approx(here, rel=REL_EXACT)
