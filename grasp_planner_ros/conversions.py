@@ -322,11 +322,8 @@ def points_from_polygon(msg):
     Coordinates are the message's float32 values, exactly, in the header frame.
     """
     polygon = msg.polygon if hasattr(msg, 'polygon') else msg
-    pts = polygon.points
-    out = np.empty((len(pts), 3), dtype=np.float64)
-    for i, p in enumerate(pts):
-        out[i] = (p.x, p.y, p.z)
-    return out
+    return np.array([(p.x, p.y, p.z) for p in polygon.points],
+                    dtype=np.float64).reshape(-1, 3)
 
 
 def polygon_from_points(points, header=None):
@@ -434,15 +431,24 @@ def finger_frame(push, grip_normal):
         If the push direction is parallel to the grip normal.
 
     """
-    z = np.asarray(grip_normal, dtype=np.float64)
-    z = z / np.linalg.norm(z)
-    x = np.asarray(push, dtype=np.float64)
-    x = x - (x @ z) * z
-    length = np.linalg.norm(x)
+    # Three-vectors in plain floats: numpy's per-call overhead would dominate here.
+    zx, zy, zz = (float(c) for c in grip_normal)
+    scale = math.sqrt(zx * zx + zy * zy + zz * zz)
+    zx, zy, zz = zx / scale, zy / scale, zz / scale
+    px, py, pz = (float(c) for c in push)
+    along = px * zx + py * zy + pz * zz
+    xx, xy, xz = px - along * zx, py - along * zy, pz - along * zz
+    length = math.sqrt(xx * xx + xy * xy + xz * xz)
     if not length > ANGLE_TOL:
         raise DegenerateShapeError('finger push direction is parallel to the grip normal')
-    x = x / length
-    return np.column_stack([x, np.cross(z, x), z])
+    xx, xy, xz = xx / length, xy / length, xz / length
+    yx, yy, yz = _cross((zx, zy, zz), (xx, xy, xz))
+    return np.array([[xx, yx, zx], [xy, yy, zy], [xz, yz, zz]])
+
+
+def _cross(a, b):
+    """Return the cross product of two 3-vectors (sequences of floats) as a float tuple."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 def _axis_least_aligned(vector):
@@ -479,7 +485,8 @@ def _polygon_plane(points, rel_tol):
     if flat_axes.size:
         normal = np.eye(3)[flat_axes[-1]]   # exactly axis-aligned plane: keep the axis exact
     else:
-        normal = _oriented_normal(vt[2] if vt.shape[0] == 3 else np.cross(vt[0], vt[1]))
+        normal = _oriented_normal(vt[2] if vt.shape[0] == 3
+                                  else np.array(_cross(vt[0], vt[1])))
     off_plane = float(np.max(np.abs(centred @ normal)))
     if off_plane > tol:
         raise InvalidShapeError(
@@ -492,7 +499,7 @@ def _polygon_plane(points, rel_tol):
     u = _axis_least_aligned(normal)
     u = u - (u @ normal) * normal
     u /= np.linalg.norm(u)
-    v = np.cross(normal, u)
+    v = np.array(_cross(normal, u))
     origin = (centroid @ normal) * normal   # projection of the frame origin onto the plane
     axes = np.stack([u, v, normal])
     local = points - origin
@@ -684,7 +691,7 @@ def _outer_triangle(contacts, rotations, center):
     """
     z = rotations[0][:, 2]
     a = rotations[0][:, 0]
-    b = np.cross(z, a)
+    b = np.array(_cross(z, a))
     n2 = np.array([[r[:, 0] @ a, r[:, 0] @ b] for r in rotations])
     d = np.array([(c - center) @ a * n[0] + (c - center) @ b * n[1]
                   for c, n in zip(contacts, n2)])
