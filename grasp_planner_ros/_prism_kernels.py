@@ -369,9 +369,69 @@ def pruning_origin(cols, frames, values, triples, count, radii, ranked):
 
 
 @njit(cache=True, nogil=True)
+def pruned_work(cols, radii, best, slack, samples, row, pairs):
+    """
+    Return the predicted work of :func:`enumerate_pruned` (its units) for a lower bound best.
+
+    The pairs i <= j of the radius test r_i + 2 r_j >= best are ranked row by row, and
+    ``samples`` of them, evenly spread over the ranks, get exactly the work
+    :func:`enumerate_pruned` spends on them: a sixth for the pair, 10 plus a tenth per third
+    vertex tested when it passes P2 + r_j >= best, and one per third vertex the sharper test
+    lets through.  Their mean times the number of pairs is returned (0 when none pass).
+    The enumeration's own best only grows, so it does at most this much (up to sampling).
+    Arguments are as for :func:`enumerate_pruned`; ``row`` (h,) and ``pairs`` (5, 1) float
+    are scratch.
+    """
+    h = cols.shape[1]
+    x, y, z = cols[0], cols[1], cols[2]
+    r2 = row
+    for k in range(h):
+        r2[k] = radii[k] * radii[k]
+    grow = 1.0 + slack
+    loose = 1.0 + 1e3 * slack
+    floor = best / grow
+    # Row i holds the pairs (i, j), i <= j < ends[i].
+    ends = np.empty(h, dtype=np.int64)
+    total = 0
+    rows = 0
+    for i in range(h):
+        if 3.0 * radii[i] * grow < best:
+            break
+        ends[i] = _last_reaching(radii, i, h, radii[i], 2.0, floor) + 1
+        total += ends[i] - i
+        rows = i + 1
+    if total == 0:
+        return 0.0
+    count = min(samples, total)
+    acc = 0.0
+    i, before = 0, 0
+    for s in range(count):
+        rank = int((s + 0.5) * total / count)
+        while before + ends[i] - i <= rank and i < rows - 1:
+            before += ends[i] - i
+            i += 1
+        j = min(i + rank - before, ends[i] - 1)
+        _pair_rows(x, y, z, i, j, j + 1, pairs)
+        p2, s2 = pairs[0, 0], pairs[1, 0]
+        acc += 1.0 / 6.0
+        if (p2 + radii[j]) * grow < best:
+            continue
+        end = _last_reaching(radii, j, h, p2, 1.0, floor) + 1
+        acc += 10.0 + 0.1 * (end - j)
+        tau = best / loose - p2 + s2
+        if s2 > 1e-3 * p2 and tau > 0.0:
+            c = 2.0 * s2
+            acc += _third_count(x, y, z, r2, j, end, c * pairs[2, 0], c * pairs[3, 0],
+                                c * pairs[4, 0], tau * tau - s2 * s2)
+        else:
+            acc += end - j
+    return acc * total / count
+
+
+@njit(cache=True, nogil=True)
 def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs, first, step):
     """
-    Return (max(best, max P over the multisets i <= j <= k), stop) with bound pruning.
+    Return (max(best, max P over the multisets i <= j <= k), stop, work) with bound pruning.
 
     Only the rows i = first, first + step, ... are searched (threads share the rows out).
 
@@ -379,6 +439,7 @@ def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs, first
     the first row i not searched because the work (in units of about 10 ns: one per scored
     triple, a sixth per pair computed, 10 per pair kept plus a tenth per third vertex
     tested) passed ``budget``: the value is then only a lower bound over the rows before.
+    ``work`` is the work done.
 
     ``cols`` (3, h) holds the vertices minus an origin o, ordered by ``radii`` = |v - o|
     descending; ``best`` is a lower bound (attained).  P does not depend on o, and by the
@@ -407,7 +468,7 @@ def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs, first
     work = 0.0
     for i in range(first, h, step):
         if work > budget:
-            return best, i
+            return best, i, work
         if 3.0 * radii[i] * grow < best:
             break
         # The j loop stops once r_i + 2 r_j cannot reach best (radii decrease).
@@ -433,7 +494,7 @@ def enumerate_pruned(cols, radii, best, best_t, slack, budget, row, pairs, first
                     continue
                 best = _score(cols, i, j, k, best, best_t)
                 work += 1.0
-    return best, -1
+    return best, -1, work
 
 
 @njit(cache=True, nogil=True)

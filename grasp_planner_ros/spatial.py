@@ -69,8 +69,9 @@ turns the third face normal by theta away from the pair's best frame loses at le
 s2 (1 - cos theta) of P2) leaves only the third vertices outside a ball, found by one linear
 vectorised test; nothing that could beat L is skipped.  The origin is the centroid or the
 meeting point of one of the ascent's best triples, whichever leaves the fewest pairs to the
-radius test; that count predicts the work, and the enumeration runs only when it is small
-(``_PRUNED_PAIRS``), handing its best triple to the boxes if it runs out of work.
+radius test.  The enumeration's work is predicted from an even sample of those pairs, each
+given exactly the work the enumeration would spend on it, and it runs only when that is
+small (``_PRUNED_PREDICTED``), handing its best triple to the boxes if it runs out of work.
 
 Both searches can be shared out to threads (the compiled loops release the GIL): the root
 boxes, or the enumeration's rows past its first few, are dealt out in turn, each thread
@@ -104,10 +105,19 @@ _E2.setflags(write=False)
 #: Hulls with at most this many vertices are enumerated outright (all unordered triples).
 _ENUM_MAX = 120
 #: Hulls with at most this many vertices may be enumerated with bound pruning after the
-#: ascent, when the radius test leaves at most ``_PRUNED_PAIRS`` pairs (then that is faster
-#: than the branch and bound); past ``_PRUNED_WORK`` (work units of about 10 ns, see the
-#: kernel: a few milliseconds) it hands its best triple to the branch and bound instead.
-_PRUNED_MAX, _PRUNED_PAIRS, _PRUNED_WORK = 1000, 20000, 3.0e5
+#: ascent, when its work predicted from ``_PRUNED_SAMPLES`` of its pairs is at most
+#: ``_PRUNED_PREDICTED`` (work units of about 10 ns, see the kernels: some 13 ms).  Above
+#: that the branch and bound was faster on the elongated shapes measured (homer, capsules,
+#: needles); below it the enumeration was, often by far (round ones: spheres, icospheres,
+#: cylinders, whose near-tied maxima the boxes must all refine).  Past twice its limit it
+#: hands its best triple to the branch and bound instead.
+_PRUNED_MAX, _PRUNED_PREDICTED, _PRUNED_SAMPLES = 1000, 1.3e6, 256
+#: Round hulls (every radius about the origin at least ``_ROUND_RADII`` of the largest: the
+#: support function nearly constant, so near-tied maxima everywhere for the boxes to refine)
+#: are enumerated up to a larger prediction: points on a sphere, 1.8e6 units (23 ms) in the
+#: enumeration, took the boxes 98 ms; elongated shapes of the same prediction (needles,
+#: radii 0.2 of the largest) took the boxes half the enumeration's time.
+_PRUNED_ROUND_PREDICTED, _ROUND_RADII = 3.0e6, 0.8
 #: Work of the pruned enumeration's first rows, searched in the calling thread before the
 #: rest is shared out to the threads (about 0.5 ms: waking a thread costs about 0.1 ms).
 _PRUNED_SERIAL_WORK = 6.0e4
@@ -414,15 +424,17 @@ def _pruning_origin(cols, frames, values, triples):
     return origin, radii, pairs
 
 
-def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED_PAIRS,
-           pruned_work=_PRUNED_WORK, threads=None, pruned_serial=_PRUNED_SERIAL_WORK):
+def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
+           pruned_predicted=_PRUNED_PREDICTED, pruned_work=None, threads=None,
+           pruned_serial=_PRUNED_SERIAL_WORK):
     """
     Return (value, upper, triple) of max F for unit-radius points (h, 3).
 
     Up to ``enum_max`` vertices: the enumeration.  Else, after the ascent and up to
-    ``pruned_max`` vertices, the pruned enumeration when the radius test leaves at most
-    ``pruned_pairs`` pairs, stopped after ``pruned_work`` (its best triple then seeds the
-    branch and bound); else the branch and bound.  Both share their rows or root boxes out
+    ``pruned_max`` vertices, the pruned enumeration when its predicted work is at most
+    ``pruned_predicted`` (``_PRUNED_ROUND_PREDICTED`` if larger, for round hulls), stopped
+    after ``pruned_work`` (None: twice that limit; its best triple then seeds the branch
+    and bound); else the branch and bound.  Both share their rows or root boxes out
     to ``threads`` threads (None: :func:`default_threads`), each with its share of the work;
     the pruned enumeration only past its first ``pruned_serial`` work.
     """
@@ -451,17 +463,25 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
         # then the sum of its contacts' radii) or about the centroid; the one leaving fewest
         # pairs to the radius test prunes best (for symmetric shapes, with several optima, it
         # is not always the best triple's).  Its pair count predicts the enumeration's work.
-        origin, radii, pairs = _pruning_origin(cols, frames, values, triples)
-        if pairs <= pruned_pairs:
-            by_radius = np.argsort(-radii, kind='stable')
-            shifted = cols[:, by_radius] - origin[:, None]
-            sorted_radii = np.ascontiguousarray(radii[by_radius])
-            del radii
+        origin, radii, _ = _pruning_origin(cols, frames, values, triples)
+        by_radius = np.argsort(-radii, kind='stable')
+        shifted = cols[:, by_radius] - origin[:, None]
+        sorted_radii = np.ascontiguousarray(radii[by_radius])
+        del radii
+        # Its work, predicted from a sample of its pairs (about 50 us), decides.
+        predicted = kern.pruned_work(shifted, sorted_radii, best, REL_BOUND_ROUNDING,
+                                     _PRUNED_SAMPLES, np.empty(h), np.empty((5, 1)))
+        limit = pruned_predicted
+        if sorted_radii[-1] >= _ROUND_RADII * sorted_radii[0]:
+            limit = max(limit, _PRUNED_ROUND_PREDICTED)
+        if pruned_work is None:
+            pruned_work = 2.0 * limit
+        if predicted <= limit:
 
             def rows(share):
                 first, step, budget, floor = share
                 found = np.full(3, -1, dtype=np.int64)
-                value, stop = kern.enumerate_pruned(
+                value, stop, _ = kern.enumerate_pruned(
                     shifted, sorted_radii, floor, found, REL_BOUND_ROUNDING, budget,
                     np.empty(h), np.empty((5, h)), first, step)
                 return value, found, stop
@@ -484,9 +504,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX, pruned_pairs=_PRUNED
             last = outcomes[1:] if len(outcomes) > 1 else outcomes
             if all(o[2] < 0 for o in last):
                 return best, best, order[best_t]
-            del by_radius, shifted, sorted_radii
-        else:
-            del radii                          # the branch and bound's memory comes next
+        del by_radius, shifted, sorted_radii   # the branch and bound's memory comes next
 
     def boxes(first):
         return _branch_and_bound(cols, sqn, clusters, first, threads, best, best_t.copy(),
@@ -709,10 +727,11 @@ def warm_up():
     global _WARM
     if _WARM:
         return
-    pts = np.random.default_rng(0).normal(size=(_PRUNED_MAX + 50, 3))
-    max_circumscribing_prism(pts, distinct=True)                 # branch and bound
-    max_circumscribing_prism(pts[:_PRUNED_MAX], distinct=True)   # pruned enumeration
+    pts = np.random.default_rng(0).normal(size=(400, 3))
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
     max_circumscribing_prism(pts[:8], distinct=True)             # enumeration
+    _solve(pts, pruned_max=0)                                    # branch and bound
+    _solve(pts, pruned_predicted=math.inf, pruned_serial=0.0)    # pruned enumeration
     _WARM = True
 
 

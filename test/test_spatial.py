@@ -23,7 +23,7 @@ import tracemalloc
 from grasp_planner_ros import spatial
 from grasp_planner_ros.errors import (
     DegenerateShapeError, InvalidParameterError, InvalidShapeError)
-from grasp_planner_ros.tolerances import REL_EXACT
+from grasp_planner_ros.tolerances import REL_BOUND_ROUNDING, REL_EXACT
 import numpy as np
 import pytest
 from scipy.optimize import minimize
@@ -126,7 +126,7 @@ def test_matches_enumeration(seed):
 
 
 #: Solver options that force the pruned enumeration whatever its predicted work.
-FORCE_PRUNED = {'pruned_max': 10 ** 6, 'pruned_pairs': math.inf, 'pruned_work': math.inf}
+FORCE_PRUNED = {'pruned_max': 10 ** 6, 'pruned_predicted': math.inf, 'pruned_work': math.inf}
 
 
 @pytest.mark.parametrize('seed', range(0, 240, 2))
@@ -199,6 +199,51 @@ def test_pair_count_matches_brute_force(seed):
     i, j = np.triu_indices(len(radii))
     expected = int(np.count_nonzero(radii[i] + 2.0 * radii[j] >= best))
     assert spatial._kernels().pair_count(radii, best) == expected
+
+
+def _sorted_about_centroid(pts):
+    cols = np.ascontiguousarray(pts.T)
+    origin = cols.mean(axis=1)
+    radii = np.linalg.norm(cols.T - origin, axis=1)
+    order = np.argsort(-radii, kind='stable')
+    return np.ascontiguousarray(cols[:, order] - origin[:, None]), np.ascontiguousarray(
+        radii[order])
+
+
+@pytest.mark.parametrize('shape', ['sphere', 'needle', 'lumpy'])
+def test_predicted_work_of_the_pruned_enumeration(shape):
+    # With the optimum as its lower bound (so that it cannot change), the enumeration's work
+    # is what the prediction gives: exactly when every pair is sampled, and within the
+    # sampling error from 256 of them.
+    kern = spatial._kernels()
+    rng = np.random.default_rng(len(shape))
+    pts = rng.normal(size=(400, 3))
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+    if shape == 'needle':
+        pts *= (1.0, 0.2, 0.2)
+    elif shape == 'lumpy':
+        pts *= (1.0, 0.7, 0.5) * (1.0 + 0.01 * rng.normal(size=(400, 1)))
+    cols, radii = _sorted_about_centroid(_hull(pts))
+    h = cols.shape[1]
+
+    def run(best, found):
+        return kern.enumerate_pruned(cols, radii, best, found, REL_BOUND_ROUNDING, math.inf,
+                                     np.empty(h), np.empty((5, h)), 0, 1)
+
+    best, stop, _ = run(0.0, np.zeros(3, np.int64))
+    assert stop == -1
+    found = np.full(3, -1, np.int64)
+    again, _, work = run(best, found)
+    assert again == best and found[0] == -1
+    pairs = kern.pair_count(radii, best / (1.0 + REL_BOUND_ROUNDING))
+    assert pairs > 256
+
+    def predicted(samples):
+        return kern.pruned_work(cols, radii, best, REL_BOUND_ROUNDING, samples, np.empty(h),
+                                np.empty((5, 1)))
+
+    assert predicted(pairs) == pytest.approx(work, rel=1e-6)
+    assert 0.7 * work <= predicted(256) <= 1.4 * work
 
 
 @pytest.mark.parametrize('seed', range(5))
@@ -629,3 +674,24 @@ def test_threads_work_in_a_forked_child():
             child.kill()
     assert child.exitcode == 0
     assert got == pytest.approx(here, rel=REL_EXACT)
+
+
+@pytest.mark.parametrize('shape', ['icosphere', 'cylinder', 'capsule'])
+def test_round_shapes_agree_on_every_path(shape):
+    # Round shapes are where the predicted work decides between the pruned enumeration and
+    # the branch and bound: the default answer matches both, forced, and is certified.
+    make = {'icosphere': lambda: trimesh.creation.icosphere(subdivisions=3),
+            'cylinder': lambda: trimesh.creation.cylinder(radius=1.0, height=2.0,
+                                                          sections=200),
+            'capsule': lambda: trimesh.creation.capsule(height=2.0, radius=0.5,
+                                                        count=[16, 16])}[shape]
+    pts = _hull(np.asarray(make().vertices))
+    assert spatial._ENUM_MAX < len(pts) <= spatial._PRUNED_MAX
+    sol = spatial.max_circumscribing_prism(pts)
+    assert sol.upper_bound - sol.outer_side <= REL_EXACT * sol.outer_side
+    local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    radius = np.linalg.norm(local, axis=1).max()
+    for forced in ({'pruned_max': 3}, FORCE_PRUNED):
+        value, upper, _ = spatial._solve(local / radius, **forced)
+        assert value * 2 / np.sqrt(3) * radius == pytest.approx(sol.outer_side, rel=REL_EXACT)
+        assert upper - value <= REL_EXACT * value
