@@ -131,10 +131,13 @@ _RESOLVE_MAX_TRIPLES = 4096
 _DOMAIN_MIN_RADIUS = 0.1
 #: Integer type of the stored candidate lists.
 _INDEX = np.int32
-#: Work budget of the branch and bound, in vertex-face tests and candidate triples (about a
-#: fifth of a second): only inputs with vast numbers of near-tied maxima reach it (points on
-#: a sphere from about 1e4; their certified gap hardly narrows with more).
-_WORK_BUDGET = 1.2e7
+#: Work budget of the branch and bound, in vertex-face tests and candidate triples (0.2 to
+#: 0.5 s in one thread): only inputs with vast numbers of near-tied maxima reach it.  Round
+#: meshes need up to about this much to finish exactly (a 1024-section cylinder 2.8e7, a
+#: 32 x 32 UV sphere and a 5-times subdivided icosphere less), so they are certified; points
+#: spread over a sphere from about n = 1e4 are not, and their certified gap hardly narrows
+#: with more budget (1.8e-4 at n = 1e4 with 1.2e7 or 3e7).
+_WORK_BUDGET = 3.0e7
 #: Ascent: vertex-face tests that set the number of starts, and its floor.
 _ASCENT_WORK, _ASCENT_MIN_STARTS = 1.0e4, 8
 #: Ascent iterations (the alternation stops earlier once no support changes).

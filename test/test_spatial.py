@@ -695,3 +695,20 @@ def test_round_shapes_agree_on_every_path(shape):
         value, upper, _ = spatial._solve(local / radius, **forced)
         assert value * 2 / np.sqrt(3) * radius == pytest.approx(sol.outer_side, rel=REL_EXACT)
         assert upper - value <= REL_EXACT * value
+
+
+@pytest.mark.parametrize('shape', ['cylinder', 'uv_sphere'])
+def test_round_meshes_are_certified_within_the_budget(shape):
+    # Round meshes have near-tied maxima along their symmetries: the boxes must refine them
+    # all, and the work budget must leave room for that (a 512-section cylinder needs 1.3e7
+    # vertex tests, a 32 x 32 UV sphere about 2e7).
+    mesh = {'cylinder': lambda: trimesh.creation.cylinder(radius=0.04, height=0.12,
+                                                          sections=512),
+            'uv_sphere': lambda: trimesh.creation.uv_sphere(count=[32, 32])}[shape]()
+    pts = _hull(np.asarray(mesh.vertices))
+    assert len(pts) > spatial._PRUNED_MAX
+    sol = spatial.max_circumscribing_prism(pts, threads=1)
+    assert sol.upper_bound - sol.outer_side <= REL_EXACT * sol.outer_side
+    if shape == 'uv_sphere':
+        # A polytope inscribed in the unit sphere: at most the sphere's 2 sqrt(3), and close.
+        assert 2 * np.sqrt(3) * (1 - 1e-4) < sol.outer_side <= 2 * np.sqrt(3) * (1 + 1e-12)
