@@ -465,7 +465,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
         # Radii about an origin where the lines of action of a near-optimal triple meet (P is
         # then the sum of its contacts' radii) or about the centroid; the one leaving fewest
         # pairs to the radius test prunes best (for symmetric shapes, with several optima, it
-        # is not always the best triple's).  Its pair count predicts the enumeration's work.
+        # is not always the best triple's).
         origin, radii, _ = _pruning_origin(cols, frames, values, triples)
         by_radius = np.argsort(-radii, kind='stable')
         shifted = cols[:, by_radius] - origin[:, None]
