@@ -14,6 +14,7 @@
 
 """The exact 3-D prism solver against the O(h^3) enumeration, known answers and Lemma 3."""
 
+from concurrent.futures import ThreadPoolExecutor
 import math
 import multiprocessing
 import os
@@ -712,3 +713,19 @@ def test_round_meshes_are_certified_within_the_budget(shape):
     if shape == 'uv_sphere':
         # A polytope inscribed in the unit sphere: at most the sphere's 2 sqrt(3), and close.
         assert 2 * np.sqrt(3) * (1 - 1e-4) < sol.outer_side <= 2 * np.sqrt(3) * (1 + 1e-12)
+
+
+def test_concurrent_callers_share_the_pool():
+    # Library users may plan from several threads at once: each call shares its search with
+    # the one pool worker, and every answer must be the one a lone call gives.
+    rng = np.random.default_rng(8)
+    hulls = []
+    for scale in ((1.0, 0.7, 0.4), (1.0, 1.0, 0.3), (1.0, 0.5, 0.5)):
+        pts = rng.normal(size=(1100, 3))
+        hulls.append(pts / np.linalg.norm(pts, axis=1, keepdims=True) * scale)
+    alone = [spatial.max_circumscribing_prism(h, threads=2).outer_side for h in hulls]
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        got = list(pool.map(lambda h: spatial.max_circumscribing_prism(h, threads=2), hulls))
+    for sol, expected in zip(got, alone):
+        assert sol.outer_side == pytest.approx(expected, rel=REL_EXACT)
+        assert sol.upper_bound - sol.outer_side <= REL_EXACT * sol.outer_side
