@@ -428,12 +428,16 @@ def finger_frame(push, grip_normal):
     Raises
     ------
     DegenerateShapeError
-        If the push direction is parallel to the grip normal.
+        If the push direction is parallel to the grip normal, or the grip normal is zero or
+        not finite.
 
     """
     # Three-vectors in plain floats: numpy's per-call overhead would dominate here.
     zx, zy, zz = (float(c) for c in grip_normal)
     scale = math.sqrt(zx * zx + zy * zy + zz * zz)
+    if not 0.0 < scale < math.inf:
+        raise DegenerateShapeError(f'grip normal must be a finite non-zero vector, got '
+                                   f'({zx:g}, {zy:g}, {zz:g})')
     zx, zy, zz = zx / scale, zy / scale, zz / scale
     px, py, pz = (float(c) for c in push)
     along = px * zx + py * zy + pz * zz

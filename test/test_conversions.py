@@ -188,6 +188,9 @@ def test_pose_convention_frames():
         np.testing.assert_allclose(rot[:, 2], out.grip_normal, atol=1e-12)
     with pytest.raises(DegenerateShapeError):
         finger_frame([0.0, 0.0, 1.0], [0.0, 0.0, 1.0])
+    for normal in ([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0], [np.inf, 0.0, 0.0]):
+        with pytest.raises(DegenerateShapeError, match='grip normal'):
+            finger_frame([1.0, 0.0, 0.0], normal)
 
 
 def test_markers_describe_the_grasp():
