@@ -616,10 +616,16 @@ MAX_THREADS = 2
 
 
 def _in_threads(fn, args):
-    """Return [fn(a) for a in args], the first in this thread and the others in the pool."""
+    """
+    Return [fn(a) for a in args], the first in this thread and the others in the pool.
+
+    The first time a kind of fn runs in a process they run in turn: numba loads a kernel from
+    its cache on its first call, and threads starting together would only wait on that.
+    """
     args = list(args)
-    if len(args) == 1:
-        return [fn(args[0])]
+    if len(args) == 1 or fn.__qualname__ not in _STARTED:
+        _STARTED.add(fn.__qualname__)
+        return [fn(a) for a in args]
     pool = _thread_pool(len(args) - 1)
     futures = [pool.submit(fn, a) for a in args[1:]]
     try:
@@ -650,6 +656,8 @@ def _forget_pool():
 
 _POOL = None
 _POOL_LOCK = threading.Lock()
+#: Kinds of work (qualified names) that have run once in this process (see _in_threads).
+_STARTED = set()
 if hasattr(os, 'register_at_fork'):
     os.register_at_fork(after_in_child=_forget_pool)
 
