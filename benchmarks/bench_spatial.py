@@ -42,7 +42,6 @@ except ImportError:                       # planner not there yet: hull + solver
 
 MESH_DIR = ROOT.parent / 'shared' / 'meshes'
 ENUM_CAP_S = 20.0           # run the enumeration in full only below this estimate
-THREADS_ENV = 'GRASP_PLANNER_THREADS'
 SIZES = (1000, 10000, 100000, 1000000)
 
 
@@ -84,15 +83,15 @@ def _enumeration_ms(hv):
 
 def _one_thread_plan(pts):
     """Plan with the search in one thread (the environment override of the default)."""
-    saved = os.environ.get(THREADS_ENV)
-    os.environ[THREADS_ENV] = '1'
+    saved = os.environ.get(spatial.THREADS_ENV)
+    os.environ[spatial.THREADS_ENV] = '1'
     try:
         return _plan(pts)
     finally:
         if saved is None:
-            del os.environ[THREADS_ENV]
+            del os.environ[spatial.THREADS_ENV]
         else:
-            os.environ[THREADS_ENV] = saved
+            os.environ[spatial.THREADS_ENV] = saved
 
 
 def _row(name, pts, repeats):

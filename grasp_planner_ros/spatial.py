@@ -93,8 +93,9 @@ from .errors import DegenerateShapeError, InvalidParameterError
 from .tolerances import REL_BOUND_ROUNDING, REL_DEGENERATE
 from .validation import as_point_array
 
-__all__ = ['MAX_THREADS', 'PrismSolution', 'default_threads', 'max_circumscribing_prism',
-           'prism_enumeration', 'procrustes_value', 'thread_bytes', 'warm_up']
+__all__ = ['MAX_THREADS', 'PrismSolution', 'THREADS_ENV', 'default_threads',
+           'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value', 'thread_bytes',
+           'warm_up']
 
 _SQRT3 = math.sqrt(3.0)
 _SIDE_PER_SUPPORT = 2.0 / _SQRT3
@@ -598,7 +599,7 @@ def default_threads():
     The compiled loops release the GIL, so the root boxes (or the pruned enumeration's rows)
     are searched in parallel.  ``GRASP_PLANNER_THREADS`` in the environment overrides it.
     """
-    env = os.environ.get('GRASP_PLANNER_THREADS', '').strip()
+    env = os.environ.get(THREADS_ENV, '').strip()
     if env:
         try:
             return max(1, min(MAX_THREADS, int(env)))
@@ -613,6 +614,8 @@ def default_threads():
 
 #: Most threads a 3-D solve shares its search out to.
 MAX_THREADS = 2
+#: Environment variable that overrides :func:`default_threads`.
+THREADS_ENV = 'GRASP_PLANNER_THREADS'
 
 
 def _in_threads(fn, args):
