@@ -98,13 +98,13 @@ def _row(name, pts, repeats):
     hull = ConvexHull(pts)
     hv = pts[hull.vertices]
     # The planner's choice: a second thread only when its work space fits in the input.
-    threads = (spatial.default_threads() if spatial.thread_bytes(len(hv)) <= pts.nbytes
-               else 1)
-    sol = spatial.max_circumscribing_prism(hv, distinct=True, threads=threads)   # warm-up
+    sol = spatial.max_circumscribing_prism(hv, distinct=True, spare_bytes=pts.nbytes)
+    threads = 1 if sol.search == 'enumeration' else spatial.search_threads(
+        spatial.default_threads(), len(hv), pts.nbytes)[sol.search]
     _one_thread_plan(pts)
     hull_ms, solve_ms, plan_ms, plan1_ms = _interleaved_ms(
         (lambda: ConvexHull(pts),
-         lambda: spatial.max_circumscribing_prism(hv, distinct=True, threads=threads),
+         lambda: spatial.max_circumscribing_prism(hv, distinct=True, spare_bytes=pts.nbytes),
          lambda: _plan(pts), lambda: _one_thread_plan(pts)), repeats)
     enum_ms, est = _enumeration_ms(hv)
     tracemalloc.start()
@@ -113,7 +113,8 @@ def _row(name, pts, repeats):
     tracemalloc.stop()
     gap = (sol.upper_bound - sol.outer_side) / sol.outer_side
     enum_txt = f'{enum_ms:.4g}' + (' (est.)' if est else '')
-    return (f'| {name} | {len(pts)} | {len(hv)} | {hull_ms:.2f} | {threads} | {solve_ms:.2f} | '
+    return (f'| {name} | {len(pts)} | {len(hv)} | {hull_ms:.2f} | {sol.search} | {threads} | '
+            f'{solve_ms:.2f} | '
             f'{plan_ms:.2f} | {plan_ms / hull_ms:.2f} | {plan1_ms / hull_ms:.2f} | {enum_txt} | '
             f'{enum_ms / solve_ms:.3g} | {peak / pts.nbytes:.2f} | {gap:.1e} |')
 
@@ -126,14 +127,17 @@ def main():
         f'# 3-D prism solver benchmark ({plan_note})',
         '',
         'Times are medians in ms (hull, solver and plan timed in alternation, so one load);',
-        'threads = search threads of the plan (a second one only when its work space fits in',
-        'the input); plan/hull (1 thread) = the plan with the search in one thread; memory is',
+        'search = the search that finished (enumeration, band = band search, pruned = pruned',
+        'enumeration, boxes = branch and bound); threads = its threads in the plan (a second',
+        'one only when its work space fits in the input); plan/hull (1 thread) = the plan',
+        'with the search in one thread; memory is',
         "the tracemalloc peak of one plan divided by the input array's bytes;",
         'gap = (upper_bound - outer_side) / outer_side.',
         '',
-        '| shape | n | hull vertices | ConvexHull ms | threads | solver ms | plan ms | plan/hull |'
-        ' plan/hull (1 thread) | enumeration ms | speed-up | peak mem / input | gap |',
-        '|---|---|---|---|---|---|---|---|---|---|---|---|---|',
+        '| shape | n | hull vertices | ConvexHull ms | search | threads | solver ms | plan ms |'
+        ' plan/hull | plan/hull (1 thread) | enumeration ms | speed-up | peak mem / input |'
+        ' gap |',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     print('\n'.join(lines), flush=True)
     rows = []

@@ -1179,3 +1179,313 @@ def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d
             top += pushed
     result[0], result[1] = work, best
     return DONE, best
+
+
+# --- Band search: a direction index for round hulls ------------------------------------------
+#
+# About an origin o, with a = |v_i - o|, b = |v_j - o| and phi the angle between them, the
+# pair value is P2(i, j)^2 = a^2 + b^2 + 2 a b cos(phi - 120 deg), and
+# P(i, j, k) <= P2(i, j) + r_k <= P2(i, j) + R (R the largest radius).  So a pair can reach a
+# lower bound L only if its directions are about 120 degrees apart: with b <= R and
+# T = L - R, either a >= T or cos(phi - 120 deg) >= (T^2 - a^2 - R^2) / (2 a R) (P2^2 is
+# convex in b, so its largest value on [0, R] is at an end).  When the radii are all close to
+# R (points on a sphere, about its centre) that band is narrow, and the second-order bound of
+# :func:`enumerate_pruned` confines the third vertex to a small cap around the pair's u*.
+# The index sorts the unit directions into rows of equal z height (equal areas) and each row
+# by longitude, so that a band or a cap is a few contiguous runs per row, found in O(1) from a
+# per-row longitude table.  Each multiset i <= j <= k (in index order) is met once, from its
+# pair (i, j): queries only look at rows from their own row down.
+
+
+@njit(cache=True, nogil=True, inline='always', error_model='numpy')
+def _longitude_bound(c, zu, z, rho_u, lower):
+    """
+    Return (c - zu z) / (rho_u sqrt(1 - z^2)), the cos(longitude offset) where u.d = c at z.
+
+    Where the denominator vanishes (a pole, or u on the axis) the conservative infinity.
+    """
+    den = rho_u * math.sqrt(max(0.0, 1.0 - z * z))
+    num = c - zu * z
+    if den < 1e-300:
+        if lower:
+            return -np.inf if num <= 0.0 else np.inf
+        return np.inf if num >= 0.0 else -np.inf
+    return num / den
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _phi_index(phi, bins, q, lo, hi, a, after):
+    """Return the first index in lo:hi of row q with phi > a (after) or phi >= a."""
+    nb = bins.shape[1] - 1
+    b = min(max(int((a + math.pi) * (nb / (2.0 * math.pi))), 0), nb)
+    k = bins[q, b]
+    if after:
+        while k < hi and phi[k] <= a:
+            k += 1
+        while k > lo and phi[k - 1] > a:
+            k -= 1
+    else:
+        while k < hi and phi[k] < a:
+            k += 1
+        while k > lo and phi[k - 1] >= a:
+            k -= 1
+    return k
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _arc(phi, bins, q, lo, hi, a, b, out, m):
+    """Append the index runs of row q with longitude in [a, b] (b - a < 2 pi wraps) to out."""
+    two_pi = 2.0 * math.pi
+    if b - a >= two_pi:
+        out[m, 0], out[m, 1] = lo, hi
+        return m + 1
+    while a >= math.pi:
+        a -= two_pi
+        b -= two_pi
+    while a < -math.pi:
+        a += two_pi
+        b += two_pi
+    out[m, 0] = _phi_index(phi, bins, q, lo, hi, a, False)
+    if b <= math.pi:
+        out[m, 1] = _phi_index(phi, bins, q, lo, hi, b, True)
+        return m + 1
+    out[m, 1] = hi
+    out[m + 1, 0] = lo
+    out[m + 1, 1] = _phi_index(phi, bins, q, lo, hi, b - two_pi, True)
+    return m + 2
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _band_runs(phi, bins, q, lo, hi, phi_u, zu, rho_u, c_lo, c_hi, z0, z1, margin, out):
+    """
+    Write the index runs of row q that may hold directions d with c_lo <= u.d <= c_hi.
+
+    The runs [out[e, 0], out[e, 1]) lie in the row's indices lo:hi, its directions' z in
+    [z0, z1]; returns their number (at most 4).
+
+    u = (rho_u cos phi_u, rho_u sin phi_u, zu).  For d at height z and longitude offset t,
+    u.d = rho_u sqrt(1 - z^2) cos t + zu z, increasing in cos t, so the row's offsets with
+    some z in [z0, z1] in the band have cos t in [X_a, X_b]: X_a the least over z of
+    (c_lo - zu z) / (rho_u sqrt(1 - z^2)), X_b the largest of (c_hi - ...), each at an end or
+    at z = zu / c.  Widened by ``margin`` (cosines and radians) against rounding.
+    """
+    xa = min(_longitude_bound(c_lo, zu, z0, rho_u, True),
+             _longitude_bound(c_lo, zu, z1, rho_u, True))
+    if c_lo != 0.0 and z0 < zu / c_lo < z1:
+        xa = min(xa, _longitude_bound(c_lo, zu, zu / c_lo, rho_u, True))
+    xb = max(_longitude_bound(c_hi, zu, z0, rho_u, False),
+             _longitude_bound(c_hi, zu, z1, rho_u, False))
+    if c_hi != 0.0 and z0 < zu / c_hi < z1:
+        xb = max(xb, _longitude_bound(c_hi, zu, zu / c_hi, rho_u, False))
+    xa -= margin
+    xb += margin
+    if xa > 1.0 or xb < -1.0 or xa > xb:
+        return 0
+    t0 = max(0.0, (math.acos(xb) if xb < 1.0 else 0.0) - margin)
+    t1 = min(math.pi, (math.acos(xa) if xa > -1.0 else math.pi) + margin)
+    if t0 <= 2.0 * margin:
+        if t1 >= math.pi - 2.0 * margin:
+            out[0, 0], out[0, 1] = lo, hi
+            return 1
+        return _arc(phi, bins, q, lo, hi, phi_u - t1, phi_u + t1, out, 0)
+    if t1 >= math.pi - 2.0 * margin:
+        return _arc(phi, bins, q, lo, hi, phi_u + t0, phi_u + 2.0 * math.pi - t0, out, 0)
+    m = _arc(phi, bins, q, lo, hi, phi_u + t0, phi_u + t1, out, 0)
+    return _arc(phi, bins, q, lo, hi, phi_u - t1, phi_u - t0, out, m)
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _row_of(z, rows_count):
+    """Return the row of direction height z (rows of equal height, from z = 1 down)."""
+    return min(max(int((1.0 - z) * (0.5 * rows_count)), 0), rows_count - 1)
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best, best_t,
+                 slack, margin, score, runs, runs3):
+    """
+    Search the multisets i <= j <= k from vertex i; return (best, work).
+
+    Work units (about 10 ns): 15 per row whose runs are found, one per vertex tested in
+    them, 10 per pair kept.  With ``score`` False only count the work (the best is not
+    raised; the count is then the same as when scoring does not raise it): see
+    :func:`band_work`.  ``runs``, ``runs3`` (4, 2) int64 are scratch.
+    """
+    h = cols.shape[1]
+    nrows = start.shape[0] - 1
+    x, y, z = cols[0], cols[1], cols[2]
+    grow = 1.0 + slack
+    loose = 1.0 + 1e3 * slack
+    r = 0.5 * _SQRT3
+    ex, ey = -0.5, -0.5 * _SQRT3
+    third = 2.0 * math.pi / 3.0
+    work = 0.0
+    a = radii[i]
+    if (a + 2.0 * big_r) * grow < best:
+        return best, work
+    dxi, dyi, dzi = x[i] / a, y[i] / a, z[i] / a
+    ri = rows[i]
+    q_first, q_last = ri, nrows - 1
+    c_lo, c_hi = -2.0, 2.0
+    t = best / grow - big_r
+    if t > 0.0 and a < t:
+        g = (t * t - a * a - big_r * big_r) / (2.0 * a * big_r)
+        if g > 1.0 + margin:
+            return best, work
+        if g > -1.0:
+            beta = math.acos(min(g, 1.0))
+            a0, a1 = max(0.0, third - beta), min(math.pi, third + beta)
+            c_hi = math.cos(a0) + margin
+            c_lo = math.cos(a1) - margin
+            # Rows the band's polar angles can reach.
+            th = math.acos(min(1.0, max(-1.0, dzi)))
+            pmin = 0.0 if a0 <= th <= a1 else min(abs(th - a0), abs(th - a1))
+            if th + a0 <= math.pi <= th + a1:
+                pmax = math.pi
+            else:
+                pmax = max(min(th + a0, 2.0 * math.pi - th - a0),
+                           min(th + a1, 2.0 * math.pi - th - a1))
+            q_first = max(ri, _row_of(math.cos(max(0.0, pmin - margin)) + margin, nrows))
+            q_last = _row_of(math.cos(min(math.pi, pmax + margin)) - margin, nrows)
+    rho_i = math.sqrt(max(0.0, 1.0 - dzi * dzi))
+    for q in range(q_first, q_last + 1):
+        lo, hi = start[q], start[q + 1]
+        first = i if q == ri else lo
+        if first >= hi:
+            continue
+        work += 15.0
+        if c_lo < -1.0:
+            n_runs = 1
+            runs[0, 0], runs[0, 1] = lo, hi
+        else:
+            n_runs = _band_runs(phi, bins, q, lo, hi, phi[i], dzi, rho_i, c_lo, c_hi,
+                                zlim[0, q], zlim[1, q], margin, runs)
+        for e in range(n_runs):
+            for j in range(max(first, runs[e, 0]), runs[e, 1]):
+                work += 1.0
+                # The cosine of the pair's angle, times r_j, against the band.
+                cj = dxi * x[j] + dyi * y[j] + dzi * z[j]
+                if j != i and (cj < c_lo * radii[j] or cj > c_hi * radii[j]):
+                    continue
+                m1x, m1y, m1z = x[i] - 0.5 * x[j], y[i] - 0.5 * y[j], z[i] - 0.5 * z[j]
+                m2x, m2y, m2z = r * x[j], r * y[j], r * z[j]
+                g11 = m1x * m1x + m1y * m1y + m1z * m1z
+                g22 = m2x * m2x + m2y * m2y + m2z * m2z
+                g12 = m1x * m2x + m1y * m2y + m1z * m2z
+                tr = g11 + g22
+                qx = m1y * m2z - m1z * m2y
+                qy = m1z * m2x - m1x * m2z
+                qz = m1x * m2y - m1y * m2x
+                rd = math.sqrt(qx * qx + qy * qy + qz * qz)
+                p2 = math.sqrt(tr + 2.0 * rd)
+                if (p2 + big_r) * grow < best:
+                    continue
+                work += 10.0
+                # The pair's s2 and third face normal u* (as in _pair_rows).
+                s1 = 0.5 * (p2 + math.sqrt(max(tr - 2.0 * rd, 0.0)))
+                ok = rd * p2 > 1e-300
+                s2 = rd / s1 if ok else 0.0
+                f = 1.0 / (rd * p2) if ok else 0.0
+                y0 = f * ((g22 + rd) * ex - g12 * ey)
+                y1 = f * (-g12 * ex + (g11 + rd) * ey)
+                ux = m1x * y0 + m2x * y1
+                uy = m1y * y0 + m2y * y1
+                uz = m1z * y0 + m2z * y1
+                tau = best / loose - p2 + s2
+                need = tau * tau - s2 * s2
+                rj = rows[j]
+                if s2 > 1e-3 * p2 and tau > 0.0 and need > 0.0:
+                    # 2 s2 u*.w_k + r_k^2 >= need (enumerate_pruned's sharper test) implies
+                    # cos(w_k, u*) >= (need - r_k^2) / (2 s2 r_k) >= g3 (decreasing in r_k).
+                    g3 = (need - big_r * big_r) / (2.0 * s2 * big_r) - margin
+                    if g3 > 1.0:
+                        continue
+                    un = math.sqrt(ux * ux + uy * uy + uz * uz)
+                    uzn = min(1.0, max(-1.0, uz / un))
+                    th = math.acos(uzn)
+                    psi = math.acos(max(-1.0, g3)) + margin
+                    k_first = max(rj, _row_of(math.cos(max(0.0, th - psi)) + margin, nrows))
+                    k_last = _row_of(math.cos(min(math.pi, th + psi)) - margin, nrows)
+                    rho_u = math.sqrt(max(0.0, 1.0 - uzn * uzn))
+                    phi_u = math.atan2(uy, ux)
+                    cc = 2.0 * s2
+                    cx, cy, cz = cc * ux, cc * uy, cc * uz
+                    for qq in range(k_first, k_last + 1):
+                        lo3, hi3 = start[qq], start[qq + 1]
+                        first3 = j if qq == rj else lo3
+                        if first3 >= hi3:
+                            continue
+                        work += 15.0
+                        n3 = _band_runs(phi, bins, qq, lo3, hi3, phi_u, uzn, rho_u, g3, 2.0,
+                                        zlim[0, qq], zlim[1, qq], margin, runs3)
+                        for e3 in range(n3):
+                            for k in range(max(first3, runs3[e3, 0]), runs3[e3, 1]):
+                                work += 1.0
+                                if cx * x[k] + cy * y[k] + cz * z[k] + radii[k] ** 2 < need:
+                                    continue
+                                if score:
+                                    best = _score(cols, i, j, k, best, best_t)
+                else:
+                    for k in range(j, h):
+                        if (p2 + radii[k]) * grow < best:
+                            continue
+                        work += 1.0
+                        if score:
+                            best = _score(cols, i, j, k, best, best_t)
+    return best, work
+
+
+@njit(cache=True, nogil=True)
+def band_search(cols, radii, phi, rows, start, zlim, bins, best, best_t, slack, margin, budget,
+                first, step):
+    """
+    Return (max(best, max P over the multisets i <= j <= k), stop, work) by the band search.
+
+    The index: ``cols`` (3, h) the vertices minus the origin, ``radii`` (h,) their norms,
+    ``phi`` (h,) their directions' longitudes, ``rows`` (h,) their rows; vertices sorted by
+    row, then longitude; row q holds start[q]:start[q + 1], its directions' z in
+    [zlim[0, q], zlim[1, q]]; ``bins`` (rows, nb + 1): bins[q, b] the first index of row q
+    with longitude >= -pi + 2 pi b / nb.  Only the vertices i = first,
+    first + step, ... start multisets (threads share them out); ``stop`` and ``work`` as for
+    :func:`enumerate_pruned` (work in units of about 10 ns).  Pruning is strict with the
+    relative ``slack``, and every direction test is widened by ``margin``.
+    """
+    big_r = radii.max()
+    runs = np.empty((4, 2), dtype=np.int64)
+    runs3 = np.empty((4, 2), dtype=np.int64)
+    work = 0.0
+    for i in range(first, cols.shape[1], step):
+        if work > budget:
+            return best, i, work
+        best, w = _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best,
+                               best_t, slack, margin, True, runs, runs3)
+        work += w
+    return best, -1, work
+
+
+@njit(cache=True, nogil=True)
+def band_work(cols, radii, phi, rows, start, zlim, bins, best, slack, margin, samples,
+              limit):
+    """
+    Return the predicted work of :func:`band_search` from a lower bound ``best``.
+
+    ``samples`` vertices evenly spread over the index are searched without scoring; their
+    mean work times h is returned (the search's own best only grows, so it does about this
+    much or less).  Stops with a prediction above ``limit`` as soon as the sampled work
+    alone implies one.
+    """
+    h = cols.shape[1]
+    big_r = radii.max()
+    runs = np.empty((4, 2), dtype=np.int64)
+    runs3 = np.empty((4, 2), dtype=np.int64)
+    best_t = np.zeros(3, dtype=np.int64)
+    count = min(samples, h)
+    acc = 0.0
+    for s in range(count):
+        i = int((s + 0.5) * h / count)
+        _, w = _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best,
+                            best_t, slack, margin, False, runs, runs3)
+        acc += w
+        if acc * h > limit * count:
+            return acc * h / (s + 1)
+    return acc * h / count

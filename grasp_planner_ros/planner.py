@@ -215,12 +215,11 @@ def _plan_spatial(local, centre, fingers, mu, norm, start):
     if fingers == 2:
         raise InvalidParameterError(
             'two-finger grasps are planar: a solid needs fingers=3 (section 5)')
-    from .spatial import max_circumscribing_prism, thread_bytes
-    # Each thread past the first brings its own work space: spent only while it is within
-    # the input's size, so that a plan's peak memory stays a small multiple of its input
-    # (points all on their hull, like samples of a sphere, search in one thread).
-    threads = None if thread_bytes(hull.shape[0]) <= local.nbytes else 1
-    prism = max_circumscribing_prism(hull, distinct=True, threads=threads)
+    from .spatial import max_circumscribing_prism
+    # Each search thread past the first brings its own work space: spent only while it is
+    # within the input's size, so that a plan's peak memory stays a small multiple of its
+    # input (points all on their hull, like samples of a sphere, search the boxes in one).
+    prism = max_circumscribing_prism(hull, distinct=True, spare_bytes=local.nbytes)
     axis = prism.axis
     contacts3 = hull[prism.contact_indices]
     pushes3 = -prism.directions

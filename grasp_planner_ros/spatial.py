@@ -57,7 +57,7 @@ discarded or resolved, max F = L exactly (the reported ``upper_bound`` carries o
 floating-point rounding slack).  A work budget stops pathological inputs (points spread
 uniformly on a sphere have ~h^1.5 near-tied local maxima); then the upper bound is the
 largest bound of the boxes left open (at most the trivial 3 max |v|) and
-``upper_bound > outer_side`` says so.
+``upper_bound > outer_side`` says so; the band search below finishes such spheres exactly.
 
 Smaller hulls may skip the boxes.  Up to ``_ENUM_MAX`` vertices every multiset of three
 vertices is scored (exact by the same exchange of maxima).  Up to ``_PRUNED_MAX`` the
@@ -73,11 +73,31 @@ radius test.  The enumeration's work is predicted from an even sample of those p
 given exactly the work the enumeration would spend on it, and it runs only when that is
 small (``_PRUNED_PREDICTED``), handing its best triple to the boxes if it runs out of work.
 
-Both searches can be shared out to threads (the compiled loops release the GIL): the root
-boxes, or the enumeration's rows past its first few, are dealt out in turn, each thread
-with its own work space and its share of the work budget, all starting from the ascent's
-lower bound.  The answer is the largest of theirs, and the search is complete only when
-every share is, so exactness does not depend on the thread count.
+Round hulls (radii about their least-squares sphere centre o at least 0.9 of the largest,
+R: points on a sphere, icospheres, UV spheres) may take the *band search* first.  About o,
+with a = |v_i - o|, b = |v_j - o| and phi the angle between them,
+P2(i, j)^2 = a^2 + b^2 + 2 a b cos(phi - 120 deg), and P(i, j, k) <= P2(i, j) + R.  Since
+P2^2 is convex in b, its largest value over b <= R is at b = 0 or b = R, so a pair can
+reach the lower bound L only if a >= L - R or cos(phi - 120 deg) >= gamma_i (closed form in
+a, R and L): its directions lie in a band about 120 degrees apart, narrow when the radii
+are all near R.  The second-order bound above then confines the third vertex to a cap
+about the pair's u*.  The unit directions are indexed in rows of equal height (equal
+areas), each sorted by longitude with a lookup table, so that a band or a cap is a few
+contiguous runs per row, found in closed form (widened by ``REL_DIRECTION_ROUNDING``).
+Every multiset i <= j <= k in index order is met once, from its pair (i, j): a vertex's
+queries look only at rows from its own down.  Only what a bound proves cannot beat L is
+skipped, so the search is exact on any hull; on round ones its work is close to linear in
+h (points spread over a sphere: about 150 units of 10 ns per vertex at n = 1e3, 1000 at
+n = 1e5).  It runs when its work, predicted from a sample of vertices (and first from the
+band areas alone), is small, and less than the pruned enumeration's for small hulls;
+past twice its limit it hands its best triple to the other searches.
+
+The searches can be shared out to threads (the compiled loops release the GIL): the root
+boxes, the enumeration's rows past its first few or the band search's vertices are dealt
+out in turn, each thread with its own work space and its share of the work budget, all
+starting from the ascent's lower bound.  The answer is the largest of theirs, and the
+search is complete only when every share is, so exactness does not depend on the thread
+count.
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -90,12 +110,12 @@ import threading
 import numpy as np
 
 from .errors import DegenerateShapeError, InvalidParameterError
-from .tolerances import REL_BOUND_ROUNDING, REL_DEGENERATE
+from .tolerances import REL_BOUND_ROUNDING, REL_DEGENERATE, REL_DIRECTION_ROUNDING
 from .validation import as_point_array
 
 __all__ = ['MAX_THREADS', 'PrismSolution', 'THREADS_ENV', 'default_threads',
-           'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value', 'thread_bytes',
-           'warm_up']
+           'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value', 'search_threads',
+           'thread_bytes', 'warm_up']
 
 _SQRT3 = math.sqrt(3.0)
 _SIDE_PER_SUPPORT = 2.0 / _SQRT3
@@ -122,6 +142,16 @@ _PRUNED_ROUND_PREDICTED, _ROUND_RADII = 3.0e6, 0.8
 #: Work of the pruned enumeration's first rows, searched in the calling thread before the
 #: rest is shared out to the threads (about 0.5 ms: waking a thread costs about 0.1 ms).
 _PRUNED_SERIAL_WORK = 6.0e4
+#: Hulls whose radii about their least-squares sphere centre are all at least this fraction of
+#: the largest may take the band search (see ``_prism_kernels``): it runs when its work
+#: predicted from ``_BAND_SAMPLES`` vertices is at most ``_BAND_WORK_PER_VERTEX`` units (of
+#: about 10 ns) per vertex, and stops after twice that.  Points on a sphere took about 150
+#: (n = 1e3) to 1000 (n = 1e5) units per vertex; as the radii spread, the bands widen and the
+#: work tends to the h^2 of plain pair enumeration, where the other searches do better.
+_BAND_ROUND, _BAND_SAMPLES, _BAND_WORK_PER_VERTEX = 0.9, 32, 2000.0
+#: Rows of the band search's direction index per square root of the hull size (rows cost
+#: about 15 units each per query, smaller rows save candidates: measured best near this).
+_BAND_ROWS_PER_ROOT = 0.26
 #: Distinct ascent triples whose meeting points are tried as the pruned enumeration's origin.
 _ORIGIN_TRIPLES = 6
 #: Triples scored per batch by the numpy enumeration (bounds its memory).
@@ -137,7 +167,7 @@ _INDEX = np.int32
 #: meshes need up to about this much to finish exactly (a 1024-section cylinder 2.8e7, a
 #: 32 x 32 UV sphere and a 5-times subdivided icosphere less), so they are certified; points
 #: spread over a sphere from about n = 1e4 are not, and their certified gap hardly narrows
-#: with more budget (1.8e-4 at n = 1e4 with 1.2e7 or 3e7).
+#: with more budget (1.8e-4 at n = 1e4 with 1.2e7 or 3e7): the band search takes those.
 _WORK_BUDGET = 3.0e7
 #: Ascent: vertex-face tests that set the number of starts, and its floor.
 _ASCENT_WORK, _ASCENT_MIN_STARTS = 1.0e4, 8
@@ -178,6 +208,9 @@ class PrismSolution:
         Finger k pushes along -u_k.
     contact_indices : (3,) int array, read-only
         Index into ``points`` of the support vertex (contact) of each face.
+    search : str
+        The search that finished (see the module docstring): 'enumeration', 'band' (round
+        hulls), 'pruned' (the pruned enumeration) or 'boxes' (the branch and bound).
 
     """
 
@@ -187,6 +220,7 @@ class PrismSolution:
     axis: np.ndarray
     directions: np.ndarray
     contact_indices: np.ndarray
+    search: str
 
 
 def procrustes_value(va, vb, vc):
@@ -428,11 +462,160 @@ def _pruning_origin(cols, frames, values, triples):
     return origin, radii, pairs
 
 
+def _sphere_centre(cols, sqn):
+    """
+    Return the least-squares sphere centre (3,) of the points cols (3, h), or None.
+
+    Fits |v|^2 = 2 v.c + d by its 4 x 4 normal equations (exact for points on a sphere);
+    None when they are singular.
+    """
+    h = cols.shape[1]
+    lhs = np.empty((4, 4))
+    lhs[:3, :3] = 4.0 * (cols @ cols.T)
+    lhs[:3, 3] = lhs[3, :3] = 2.0 * cols.sum(axis=1)
+    lhs[3, 3] = h
+    rhs = np.append(2.0 * (cols @ sqn), sqn.sum())
+    try:
+        sol = np.linalg.solve(lhs, rhs)
+    except np.linalg.LinAlgError:
+        return None
+    return sol[:3] if np.all(np.isfinite(sol)) else None
+
+
+def _band_index(cols, origin, rows_per_root=_BAND_ROWS_PER_ROOT):
+    """
+    Return (index, order): the band search's direction index of cols (3, h) about origin.
+
+    ``index`` is the tuple of arrays :func:`_prism_kernels.band_search` takes first (the
+    vertices in ``order``: by row of equal direction height, then by longitude).  About
+    36 bytes per vertex besides the shifted coordinates.
+    """
+    h = cols.shape[1]
+    nrows = max(1, int(round(rows_per_root * math.sqrt(h))))
+    x, y, z = (cols[k] - origin[k] for k in range(3))
+    radii = np.sqrt(x * x + y * y + z * z)
+    z /= radii
+    row = np.minimum(((1.0 - z) * (0.5 * nrows)).astype(np.int32), nrows - 1)
+    phi = np.arctan2(y, x)
+    del x, y
+    order = np.lexsort((phi, row)).astype(np.int32)
+    radii, phi, row, z = radii[order], phi[order], row[order], z[order]
+    shifted = cols[:, order]
+    shifted -= origin[:, None]
+    start = np.searchsorted(row, np.arange(nrows + 1))
+    zlim = np.zeros((2, nrows))
+    full = np.flatnonzero(start[1:] > start[:-1])
+    zlim[0, full] = np.minimum.reduceat(z, start[full])
+    zlim[1, full] = np.maximum.reduceat(z, start[full])
+    del z
+    nb = 1 << max(0, math.ceil(math.log2(max(1.0, 0.5 * h / nrows))))
+    edges = -math.pi + np.arange(nb + 1) * (2.0 * math.pi / nb)
+    bins = np.empty((nrows, nb + 1), dtype=np.int32)
+    for q in range(nrows):
+        bins[q] = start[q] + np.searchsorted(phi[start[q]:start[q + 1]], edges)
+    return (shifted, radii, phi, row, start, zlim, bins), order
+
+
+def _band_centre(cols, sqn, round_radii, best):
+    """
+    Return (centre, least work) of the band search on a round hull, else None.
+
+    Round: its radii about its least-squares sphere centre are all at least ``round_radii``
+    of the largest.  The least work is the pairs the search must test from the lower bound
+    ``best``: the band of vertex i covers a fraction sin(120 deg) sin(beta_i) of the
+    directions, and about half of its pairs are searched from i.
+    """
+    centre = _sphere_centre(cols, sqn)
+    if centre is None:
+        return None
+    d = cols - centre[:, None]
+    radii = np.sqrt(np.einsum('ij,ij->j', d, d))
+    del d
+    big = radii.max()
+    if not radii.min() >= max(round_radii, REL_DEGENERATE) * big:
+        return None
+    t = best / (1.0 + REL_BOUND_ROUNDING) - big
+    g = np.clip((t * t - radii * radii - big * big) / (2.0 * radii * big), -1.0, 1.0)
+    beta = np.where(radii < t, np.arccos(g), math.pi)
+    area = 0.5 * (np.cos(np.maximum(0.0, 2.0 * math.pi / 3.0 - beta))
+                  - np.cos(np.minimum(math.pi, 2.0 * math.pi / 3.0 + beta)))
+    return centre, 0.5 * cols.shape[1] * float(area.sum())
+
+
+def _band_plan(cols, round_hull, best, per_vertex, rival):
+    """
+    Return (predicted work, index, order) of the band search, or None where it should not run.
+
+    It runs on a round hull (``round_hull`` from :func:`_band_centre`) when its work is
+    predicted to be at most ``per_vertex`` per vertex and less than ``rival`` (another
+    search's): first from its least work, before the index is built, then from a sample of
+    its vertices.
+    """
+    h = cols.shape[1]
+    centre, least = round_hull
+    limit = min(per_vertex * h, rival)
+    if not least <= limit:
+        return None
+    index, order = _band_index(cols, centre)
+    predicted = _kernels().band_work(*index, best, REL_BOUND_ROUNDING, REL_DIRECTION_ROUNDING,
+                                     _BAND_SAMPLES, limit)
+    if not predicted <= limit:
+        return None
+    return predicted, index, order
+
+
+def _pruned_plan(cols, frames, values, triples, best):
+    """
+    Return (predicted work, shifted, sorted radii, order) of the pruned enumeration.
+
+    Radii about an origin where the lines of action of a near-optimal triple meet (P is then
+    the sum of its contacts' radii) or about the centroid; the one leaving fewest pairs to
+    the radius test prunes best (for symmetric shapes, with several optima, it is not always
+    the best triple's).  The work is predicted from a sample of its pairs (about 50 us).
+    """
+    h = cols.shape[1]
+    origin, radii, _ = _pruning_origin(cols, frames, values, triples)
+    by_radius = np.argsort(-radii, kind='stable')
+    shifted = cols[:, by_radius] - origin[:, None]
+    sorted_radii = np.ascontiguousarray(radii[by_radius])
+    del radii
+    predicted = _kernels().pruned_work(shifted, sorted_radii, best, REL_BOUND_ROUNDING,
+                                       _PRUNED_SAMPLES, np.empty(h), np.empty((5, 1)))
+    return predicted, shifted, sorted_radii, by_radius
+
+
+def _band_run(plan, best, threads, budget):
+    """
+    Run the band search of a :func:`_band_plan`, its vertices shared out to threads.
+
+    Returns (value, triple in the plan's columns or None, complete).
+    """
+    kern = _kernels()
+    _, index, order = plan
+
+    def share(args):
+        first, share_budget = args
+        found = np.full(3, -1, dtype=np.int64)
+        value, stop, _ = kern.band_search(*index, best, found, REL_BOUND_ROUNDING,
+                                          REL_DIRECTION_ROUNDING, share_budget, first, threads)
+        return value, found, stop
+
+    value, triple, complete = best, None, True
+    for v, found, stop in _in_threads(share, [(t, budget / threads) for t in range(threads)]):
+        if found[0] >= 0 and v > value:
+            value, triple = v, order[found]
+        complete = complete and stop < 0
+    return value, triple, complete
+
+
 def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
            pruned_predicted=_PRUNED_PREDICTED, pruned_work=None, threads=None,
-           pruned_serial=_PRUNED_SERIAL_WORK):
+           pruned_serial=_PRUNED_SERIAL_WORK, band_round=_BAND_ROUND,
+           band_per_vertex=_BAND_WORK_PER_VERTEX, band_work=None, spare_bytes=math.inf):
     """
-    Return (value, upper, triple) of max F for unit-radius points (h, 3).
+    Return (value, upper, triple, search) of max F for unit-radius points (h, 3).
+
+    ``search`` names the search that finished: 'enumeration', 'band', 'pruned' or 'boxes'.
 
     Up to ``enum_max`` vertices: the enumeration.  Else, after the ascent and up to
     ``pruned_max`` vertices, the pruned enumeration when its predicted work is at most
@@ -440,7 +623,12 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
     after ``pruned_work`` (None: twice that limit; its best triple then seeds the branch
     and bound); else the branch and bound.  Both share their rows or root boxes out
     to ``threads`` threads (None: :func:`default_threads`), each with its share of the work;
-    the pruned enumeration only past its first ``pruned_serial`` work.
+    the pruned enumeration only past its first ``pruned_serial`` work.  Before those, round
+    hulls (radii about their sphere centre at least ``band_round`` of the largest) take the
+    band search when its predicted work is at most ``band_per_vertex`` per vertex, stopped
+    after ``band_work`` (None: twice that limit; its best triple then seeds the rest).  Threads
+    past the first are spent only while their work space fits in ``spare_bytes``
+    (:func:`search_threads`).
     """
     kern = _kernels()
     h = len(pts)
@@ -448,8 +636,8 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
     if h <= enum_max:
         value = kern.enumerate_triples(np.ascontiguousarray(pts.T, dtype=float), best_t,
                                        np.empty(h))
-        return value, value, best_t
-    threads = default_threads() if threads is None else threads
+        return value, value, best_t, 'enumeration'
+    threads = search_threads(default_threads() if threads is None else threads, h, spare_bytes)
     cols, order, clusters = _clustered(np.asarray(pts, dtype=float))
     sqn = np.einsum('ij,ij->j', cols, cols)
     # The ascent climbs from an evenly spread subset of the root centres.
@@ -462,19 +650,29 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
     r = int(np.argmax(values))
     best = float(values[r])
     best_t[:] = triples[r]
-    if h <= pruned_max:
-        # Radii about an origin where the lines of action of a near-optimal triple meet (P is
-        # then the sum of its contacts' radii) or about the centroid; the one leaving fewest
-        # pairs to the radius test prunes best (for symmetric shapes, with several optima, it
-        # is not always the best triple's).
-        origin, radii, _ = _pruning_origin(cols, frames, values, triples)
-        by_radius = np.argsort(-radii, kind='stable')
-        shifted = cols[:, by_radius] - origin[:, None]
-        sorted_radii = np.ascontiguousarray(radii[by_radius])
-        del radii
-        # Its work, predicted from a sample of its pairs (about 50 us), decides.
-        predicted = kern.pruned_work(shifted, sorted_radii, best, REL_BOUND_ROUNDING,
-                                     _PRUNED_SAMPLES, np.empty(h), np.empty((5, 1)))
+    pruned = _pruned_plan(cols, frames, values, triples, best) if h <= pruned_max else None
+    round_hull = _band_centre(cols, sqn, band_round, best)
+    plan = None
+    if round_hull is not None:
+        # Small hulls may do better in the pruned enumeration: the predictions decide (its
+        # arrays are dropped meanwhile, and rebuilt if it wins, to keep the peak memory low).
+        rival = math.inf if pruned is None else pruned[0]
+        pruned = None
+        plan = _band_plan(cols, round_hull, best, band_per_vertex, rival)
+        del round_hull
+        if plan is None and rival < math.inf:
+            pruned = _pruned_plan(cols, frames, values, triples, best)
+    if plan is not None:
+        budget = 2.0 * band_per_vertex * h if band_work is None else band_work
+        value, found, complete = _band_run(plan, best, threads['band'], budget)
+        if found is not None and value > best:
+            best, best_t = value, found
+        if complete:
+            return best, best, order[best_t], 'band'
+        del plan
+    if pruned is not None:
+        predicted, shifted, sorted_radii, by_radius = pruned
+        del pruned
         limit = pruned_predicted
         if sorted_radii[-1] >= _ROUND_RADII * sorted_radii[0]:
             limit = max(limit, _PRUNED_ROUND_PREDICTED)
@@ -496,10 +694,11 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
             outcomes = [rows((0, 1, serial, best))]
             stop = outcomes[0][2]
             if 0 <= stop and serial < pruned_work:
-                rest = (pruned_work - serial) / threads
+                share = threads['pruned']
+                rest = (pruned_work - serial) / share
                 floor = max(best, outcomes[0][0])
-                outcomes += _in_threads(rows, [(stop + t, threads, rest, floor)
-                                               for t in range(threads)])
+                outcomes += _in_threads(rows, [(stop + t, share, rest, floor)
+                                               for t in range(share)])
             for value, found, stop in outcomes:
                 if found[0] >= 0 and value > best:
                     best, best_t = value, by_radius[found]
@@ -507,22 +706,22 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
             # searched all its rows.
             last = outcomes[1:] if len(outcomes) > 1 else outcomes
             if all(o[2] < 0 for o in last):
-                return best, best, order[best_t]
+                return best, best, order[best_t], 'pruned'
         del by_radius, shifted, sorted_radii   # the branch and bound's memory comes next
 
     def boxes(first):
-        return _branch_and_bound(cols, sqn, clusters, first, threads, best, best_t.copy(),
-                                 _WORK_BUDGET / threads)
+        return _branch_and_bound(cols, sqn, clusters, first, threads['boxes'], best,
+                                 best_t.copy(), _WORK_BUDGET / threads['boxes'])
 
     upper = best
-    for status, value, found, open_bound in _in_threads(boxes, range(threads)):
+    for status, value, found, open_bound in _in_threads(boxes, range(threads['boxes'])):
         if value > best:
             best, best_t = value, found
         if status != kern.DONE:
             # Supports of unit-radius points are at most 1, so 3 bounds F whatever the boxes
             # say.
             upper = max(upper, min(open_bound, 3.0))
-    return best, max(best, upper), order[best_t]
+    return best, max(best, upper), order[best_t], 'boxes'
 
 
 def _branch_and_bound(cols, sqn, clusters, first, step, best, best_t, budget):
@@ -572,6 +771,23 @@ def thread_bytes(h):
     return (index * (_POOL_PER_VERTEX * h + _POOL_MIN) + 8 * 3 * h + (h + 3 * clusters)
             + index * h + 8 * 5 * _STACK_MAX + 8 * 6 * _STACK_MAX + 8 * 5 * gather
             + 8 * len(_ROOT_CEN))
+
+
+def search_threads(threads, h, spare_bytes=math.inf):
+    """
+    Return the threads each search of an h-vertex hull uses, out of ``threads``.
+
+    Every thread past the first brings its own work space: the branch and bound's
+    :func:`thread_bytes`, the pruned enumeration's 48 h bytes, the band search's a few
+    dozen.  They are spent only while that fits in ``spare_bytes``, so that a plan's peak
+    memory stays a small multiple of its input.  Returns {'band', 'pruned', 'boxes'}: counts.
+    """
+    def within(per_thread):
+        if spare_bytes == math.inf:
+            return threads
+        return max(1, min(threads, 1 + int(spare_bytes // per_thread)))
+
+    return {'band': threads, 'pruned': within(48 * h), 'boxes': within(thread_bytes(h))}
 
 
 def _root_share(first, step):
@@ -665,7 +881,7 @@ if hasattr(os, 'register_at_fork'):
     os.register_at_fork(after_in_child=_forget_pool)
 
 
-def max_circumscribing_prism(points, distinct=False, threads=None):
+def max_circumscribing_prism(points, distinct=False, threads=None, spare_bytes=None):
     """
     Return the exact maximum circumscribing equilateral prism of a 3-D point set.
 
@@ -681,6 +897,9 @@ def max_circumscribing_prism(points, distinct=False, threads=None):
     threads : int or None
         Threads the search is shared out to (at least 1; None: :func:`default_threads`).
         The answer is the same; only the wall time changes.
+    spare_bytes : float or None
+        Memory, bytes, that threads past the first may spend on their own work space
+        (None: no limit; see :func:`search_threads`).  The planner passes its input's size.
 
     Returns
     -------
@@ -693,9 +912,16 @@ def max_circumscribing_prism(points, distinct=False, threads=None):
     DegenerateShapeError
         If there are fewer than 4 points or they are (numerically) coplanar.
     InvalidParameterError
-        If ``threads`` is not None or a positive integer.
+        If ``threads`` is not None or a positive integer, or ``spare_bytes`` not None or
+        a non-negative number.
 
     """
+    bad_spare = spare_bytes is not None and (
+        isinstance(spare_bytes, bool) or not isinstance(spare_bytes, numbers.Real)
+        or not spare_bytes >= 0)
+    if bad_spare:
+        raise InvalidParameterError(
+            f'spare_bytes must be a non-negative number or None, got {spare_bytes!r}')
     if threads is not None:
         if (isinstance(threads, bool) or not isinstance(threads, numbers.Integral)
                 or threads < 1):
@@ -715,7 +941,8 @@ def max_circumscribing_prism(points, distinct=False, threads=None):
     else:
         uniq, inverse_first = np.unique(unit, axis=0, return_index=True)
     _check_volume(uniq)
-    value, upper, triple = _solve(uniq, threads=threads)
+    spare = math.inf if spare_bytes is None else spare_bytes
+    value, upper, triple, search = _solve(uniq, threads=threads, spare_bytes=spare)
     # The Procrustes frame of the winning triple (closed-form polar factor, compiled).
     frame = np.empty((3, 3))
     _kernels().triple_frame(np.ascontiguousarray(uniq[triple].T), 0, 1, 2, frame)
@@ -727,7 +954,8 @@ def max_circumscribing_prism(points, distinct=False, threads=None):
     for arr in arrays:
         arr.setflags(write=False)
     return PrismSolution(outer_side=float(outer), upper_bound=float(bound), frame=arrays[0],
-                         axis=arrays[1], directions=arrays[2], contact_indices=arrays[3])
+                         axis=arrays[1], directions=arrays[2], contact_indices=arrays[3],
+                         search=search)
 
 
 def warm_up():
@@ -744,8 +972,10 @@ def warm_up():
     pts = np.random.default_rng(0).normal(size=(400, 3))
     pts /= np.linalg.norm(pts, axis=1, keepdims=True)
     max_circumscribing_prism(pts[:8], distinct=True)             # enumeration
-    _solve(pts, pruned_max=0)                                    # branch and bound
-    _solve(pts, pruned_predicted=math.inf, pruned_serial=0.0)    # pruned enumeration
+    _solve(pts, pruned_max=0, band_round=math.inf)               # branch and bound
+    _solve(pts, pruned_predicted=math.inf, pruned_serial=0.0,    # pruned enumeration
+           band_round=math.inf)
+    _solve(pts, pruned_max=0)                                    # band search
     _WARM = True
 
 

@@ -72,6 +72,12 @@ __all__ += ['REL_FLOAT32']
 #: floating-point rounding in the closed-form Procrustes values and cap bounds.
 REL_BOUND_ROUNDING = 1e-12
 
+#: Slack (on cosines, and radians) by which the band search widens every test that picks
+#: directions (unit vectors carry rounding of a few ulps; a wider pick only costs time).
+REL_DIRECTION_ROUNDING = 1e-9
+
+__all__ += ['REL_DIRECTION_ROUNDING']
+
 #: Centring removes an input's offset only to rounding: its coordinates carry about this many
 #: ulps of their magnitude (offset plus size) as noise, and a hull area within that noise
 #: times the shape's size counts as zero (collinear points far from the origin).

@@ -127,7 +127,12 @@ def test_matches_enumeration(seed):
 
 
 #: Solver options that force the pruned enumeration whatever its predicted work.
-FORCE_PRUNED = {'pruned_max': 10 ** 6, 'pruned_predicted': math.inf, 'pruned_work': math.inf}
+FORCE_PRUNED = {'pruned_max': 10 ** 6, 'pruned_predicted': math.inf, 'pruned_work': math.inf,
+                'band_round': math.inf}
+#: The branch and bound alone (no pruned enumeration, no band search).
+FORCE_BOXES = {'pruned_max': 3, 'band_round': math.inf}
+#: The band search on any hull (its roundness test, work limit and rival lifted).
+FORCE_BAND = {'band_round': 0.0, 'band_per_vertex': math.inf, 'pruned_max': 0}
 
 
 @pytest.mark.parametrize('seed', range(0, 240, 2))
@@ -291,11 +296,11 @@ def test_larger_hulls_every_path_matches_enumeration(seed):
     expected = spatial.prism_enumeration(pts)[0]
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
-    for forced in ({'pruned_max': 3}, FORCE_PRUNED, dict(FORCE_PRUNED, pruned_work=50.0),
+    for forced in (FORCE_BOXES, FORCE_PRUNED, dict(FORCE_PRUNED, pruned_work=50.0),
                    dict(FORCE_PRUNED, pruned_work=3000.0, pruned_serial=1000.0)):
         for threads in (1, 2):
-            value, upper, triple = spatial._solve(local / radius, enum_max=3, threads=threads,
-                                                  **forced)
+            value, upper, triple, _ = spatial._solve(local / radius, enum_max=3,
+                                                     threads=threads, **forced)
             assert value * 2 / np.sqrt(3) * radius == pytest.approx(expected, rel=REL_EXACT)
             assert upper - value <= REL_EXACT * value
 
@@ -305,10 +310,10 @@ def _check_forced_path(seed, path, threads=1):
     expected = spatial.prism_enumeration(pts)[0]
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
-    forced = {'pruned_enumeration': FORCE_PRUNED, 'branch_and_bound': {'pruned_max': 3},
+    forced = {'pruned_enumeration': FORCE_PRUNED, 'branch_and_bound': FORCE_BOXES,
               'handover': dict(FORCE_PRUNED, pruned_work=0.0)}[path]
-    value, upper, triple = spatial._solve(local / radius, enum_max=3, threads=threads,
-                                          pruned_serial=0.0, **forced)
+    value, upper, triple, _ = spatial._solve(local / radius, enum_max=3, threads=threads,
+                                             pruned_serial=0.0, **forced)
     scale = 2 / np.sqrt(3) * radius
     assert value * scale == pytest.approx(expected, rel=REL_EXACT)
     assert upper >= value
@@ -692,27 +697,233 @@ def test_round_shapes_agree_on_every_path(shape):
     assert sol.upper_bound - sol.outer_side <= REL_EXACT * sol.outer_side
     local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     radius = np.linalg.norm(local, axis=1).max()
-    for forced in ({'pruned_max': 3}, FORCE_PRUNED):
-        value, upper, _ = spatial._solve(local / radius, **forced)
+    for forced in (FORCE_BOXES, FORCE_PRUNED, FORCE_BAND):
+        value, upper, _, search = spatial._solve(local / radius, **forced)
         assert value * 2 / np.sqrt(3) * radius == pytest.approx(sol.outer_side, rel=REL_EXACT)
         assert upper - value <= REL_EXACT * value
+        assert search == {id(FORCE_BOXES): 'boxes', id(FORCE_PRUNED): 'pruned',
+                          id(FORCE_BAND): 'band'}[id(forced)]
 
 
 @pytest.mark.parametrize('shape', ['cylinder', 'uv_sphere'])
 def test_round_meshes_are_certified_within_the_budget(shape):
     # Round meshes have near-tied maxima along their symmetries: the boxes must refine them
     # all, and the work budget must leave room for that (a 512-section cylinder needs 1.3e7
-    # vertex tests, a 32 x 32 UV sphere about 2e7).
+    # vertex tests, a 32 x 32 UV sphere about 2e7).  Both have all their vertices on a
+    # sphere; the UV sphere's bands are narrow, so by default the band search takes it
+    # (the tall cylinder's two rings would give it nearly h^2 pairs), and must agree.
     mesh = {'cylinder': lambda: trimesh.creation.cylinder(radius=0.04, height=0.12,
                                                           sections=512),
             'uv_sphere': lambda: trimesh.creation.uv_sphere(count=[32, 32])}[shape]()
     pts = _hull(np.asarray(mesh.vertices))
     assert len(pts) > spatial._PRUNED_MAX
-    sol = spatial.max_circumscribing_prism(pts, threads=1)
+    local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    radius = np.linalg.norm(local, axis=1).max()
+    value, upper, _, search = spatial._solve(local / radius, threads=1, **FORCE_BOXES)
+    assert search == 'boxes' and upper - value <= REL_EXACT * value
+    sol = spatial.max_circumscribing_prism(pts)
+    assert sol.search == {'cylinder': 'boxes', 'uv_sphere': 'band'}[shape]
     assert sol.upper_bound - sol.outer_side <= REL_EXACT * sol.outer_side
+    assert sol.outer_side == pytest.approx(value * 2 / np.sqrt(3) * radius, rel=REL_EXACT)
     if shape == 'uv_sphere':
         # A polytope inscribed in the unit sphere: at most the sphere's 2 sqrt(3), and close.
         assert 2 * np.sqrt(3) * (1 - 1e-4) < sol.outer_side <= 2 * np.sqrt(3) * (1 + 1e-12)
+
+
+def _unit_local(pts):
+    local = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    return local / np.linalg.norm(local, axis=1).max()
+
+
+@pytest.mark.parametrize('seed', range(0, 240, 3))
+@pytest.mark.parametrize('threads', [1, 2])
+def test_band_search_matches_enumeration(seed, threads):
+    # The band search is exact on any hull (only its speed needs a round one): forced on
+    # the random polytopes, from four vertices up, it must finish and match the oracle.
+    pts = _random_polytope(seed)
+    expected = spatial.prism_enumeration(pts)[0]
+    unit = _unit_local(pts)
+    value, upper, triple, search = spatial._solve(unit, enum_max=3, threads=threads,
+                                                  **FORCE_BAND)
+    assert search == 'band'
+    scale = 2 / np.sqrt(3) * np.linalg.norm(pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0)),
+                                            axis=1).max()
+    assert value * scale == pytest.approx(expected, rel=REL_EXACT)
+    assert upper == value
+    assert spatial.procrustes_value(*unit[triple]) == pytest.approx(value, rel=1e-12)
+
+
+def _cospherical(name):
+    rng = np.random.default_rng(len(name))
+    if name == 'sphere':
+        pts = rng.normal(size=(300, 3))
+    elif name == 'cap':          # within 60 degrees of the north pole: a poorly spread fit
+        pts = rng.normal(size=(300, 3))
+        pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+        pts = pts[pts[:, 2] > 0.5]
+    elif name == 'octahedron':   # vertices on the poles
+        pts = np.vstack([np.eye(3), -np.eye(3)])
+    elif name == 'cube':
+        pts = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T.astype(float)
+    elif name == 'uv_sphere':    # rings of equal z, both poles
+        pts = np.unique(np.asarray(trimesh.creation.uv_sphere(count=[12, 12]).vertices)
+                        .round(12), axis=0)
+    elif name == 'icosphere':
+        pts = np.asarray(trimesh.creation.icosphere(subdivisions=2).vertices)
+    elif name == 'noisy':        # radii within 1 %
+        pts = rng.normal(size=(300, 3))
+        pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+        pts *= 1.0 + 0.01 * rng.random((len(pts), 1))
+    pts = pts / np.linalg.norm(pts, axis=1, keepdims=True) if name != 'noisy' else pts
+    return _hull(pts @ Rotation.random(random_state=len(name)).as_matrix().T + 0.3)
+
+
+@pytest.mark.parametrize('name', ['sphere', 'cap', 'octahedron', 'cube', 'uv_sphere',
+                                  'icosphere', 'noisy'])
+def test_band_search_on_round_hulls(name):
+    # Points on (or within 1 % of) a sphere, its poles, rings of equal height and a cap: the
+    # band search agrees with the oracle, and takes the round hulls of many vertices by
+    # default.
+    pts = _cospherical(name)
+    expected = spatial.prism_enumeration(pts)[0]
+    unit = _unit_local(pts)
+    for threads in (1, 2):
+        value, upper, _, search = spatial._solve(unit, enum_max=3, threads=threads,
+                                                 **FORCE_BAND)
+        assert search == 'band' and upper == value
+        scale = expected / (2 / np.sqrt(3) * value)
+        assert scale == pytest.approx(
+            np.linalg.norm(pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0)), axis=1).max(),
+            rel=REL_EXACT)
+    sol = spatial.max_circumscribing_prism(pts)
+    assert sol.outer_side == pytest.approx(expected, rel=REL_EXACT)
+    _check_solution(pts, sol)
+    if name in ('sphere', 'noisy'):
+        big = _cospherical(name)
+        big = np.vstack([big, _hull(np.random.default_rng(9).normal(size=(1500, 3))
+                                    * 0.01 + big.mean(axis=0))])
+        rng = np.random.default_rng(4)
+        many = rng.normal(size=(3000, 3))
+        many /= np.linalg.norm(many, axis=1, keepdims=True)
+        if name == 'noisy':
+            many *= 1.0 + 0.01 * rng.random((len(many), 1))
+        many = _hull(many)
+        assert len(many) > spatial._PRUNED_MAX
+        got = spatial.max_circumscribing_prism(many)
+        assert got.search == 'band'
+        value, _, _, search = spatial._solve(_unit_local(many), **FORCE_PRUNED)
+        assert search == 'pruned'
+        scale = 2 / np.sqrt(3) * np.linalg.norm(
+            many - 0.5 * (many.min(axis=0) + many.max(axis=0)), axis=1).max()
+        assert got.outer_side == pytest.approx(value * scale, rel=REL_EXACT)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_band_search_hands_over_when_out_of_work(seed):
+    # Out of work at once, the band search's best seeds the other searches: still exact.
+    rng = np.random.default_rng(50 + seed)
+    pts = rng.normal(size=(400, 3))
+    pts = _hull(pts / np.linalg.norm(pts, axis=1, keepdims=True))
+    expected = spatial.prism_enumeration(pts)[0]
+    unit = _unit_local(pts)
+    value, upper, _, search = spatial._solve(unit, band_work=50.0, **FORCE_BAND)
+    assert search != 'band'
+    scale = expected / (2 / np.sqrt(3) * value)
+    assert scale == pytest.approx(
+        np.linalg.norm(pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0)), axis=1).max(),
+        rel=REL_EXACT)
+    assert upper - value <= REL_EXACT * value
+
+
+def _band_setup(seed, count=400):
+    rng = np.random.default_rng(seed)
+    pts = rng.normal(size=(count, 3))
+    pts /= np.linalg.norm(pts, axis=1, keepdims=True)
+    pts *= 1.0 + 0.002 * rng.random((count, 1))
+    cols = np.ascontiguousarray(pts.T)
+    centre = spatial._sphere_centre(cols, np.einsum('ij,ij->j', cols, cols))
+    index, order = spatial._band_index(cols, centre)
+    return pts, cols, centre, index, order
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_band_index_rows_and_longitude_table(seed):
+    pts, cols, centre, index, order = _band_setup(seed)
+    shifted, radii, phi, rows, start, zlim, bins = index
+    assert sorted(order) == list(range(len(pts)))
+    assert np.array_equal(shifted, cols[:, order] - centre[:, None])
+    assert np.allclose(radii, np.linalg.norm(shifted, axis=0), rtol=1e-15)
+    z = shifted[2] / radii
+    nrows = len(start) - 1
+    # Rows of equal height, from z = 1 down, each sorted by longitude.
+    assert np.array_equal(rows, np.minimum(((1 - z) * nrows / 2).astype(int), nrows - 1))
+    assert np.all(np.diff(rows) >= 0)
+    for q in range(nrows):
+        run = slice(start[q], start[q + 1])
+        assert np.all(rows[run] == q) and np.all(np.diff(phi[run]) >= 0)
+        if start[q + 1] > start[q]:
+            assert zlim[0, q] == z[run].min() and zlim[1, q] == z[run].max()
+        nb = bins.shape[1] - 1
+        for b in range(nb + 1):
+            edge = -np.pi + 2 * np.pi * b / nb
+            assert bins[q, b] == start[q] + np.count_nonzero(phi[run] < edge)
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_band_runs_hold_every_direction_of_the_band(seed):
+    # The rows' longitude runs must be conservative: every vertex whose direction d has
+    # c_lo <= u.d <= c_hi lies in one of them (bands of all widths, caps, the poles).
+    kern = spatial._kernels()
+    pts, cols, centre, index, order = _band_setup(seed, count=2000)
+    shifted, radii, phi, rows, start, zlim, bins = index
+    dirs = shifted / radii
+    rng = np.random.default_rng(seed)
+    out = np.empty((4, 2), dtype=np.int64)
+    queries = [(np.array([0.0, 0.0, 1.0]), -0.6, -0.4), (np.array([0.0, 0.0, -1.0]), 0.9, 2.0)]
+    for _ in range(60):
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        width = 10.0 ** rng.uniform(-6, 0)
+        if rng.random() < 0.5:
+            c_lo, c_hi = -0.5 - width, -0.5 + width
+        else:
+            c_lo, c_hi = 1.0 - width, 2.0
+        queries.append((u, c_lo, c_hi))
+    for u, c_lo, c_hi in queries:
+        cos = u @ dirs
+        rho = np.sqrt(max(0.0, 1.0 - u[2] ** 2))
+        for q in range(len(start) - 1):
+            lo, hi = start[q], start[q + 1]
+            if lo == hi:
+                continue
+            n = kern._band_runs(phi, bins, q, lo, hi, math.atan2(u[1], u[0]), u[2], rho,
+                                c_lo, c_hi, zlim[0, q], zlim[1, q], 1e-9, out)
+            inside = np.zeros(hi - lo, dtype=bool)
+            for e in range(n):
+                assert lo <= out[e, 0] <= out[e, 1] <= hi
+                inside[out[e, 0] - lo:out[e, 1] - lo] = True
+            wanted = (cos[lo:hi] >= c_lo) & (cos[lo:hi] <= c_hi)
+            assert np.all(inside[wanted])
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_band_work_prediction_is_exact_when_every_vertex_is_sampled(seed):
+    # From the optimum as lower bound the search raises nothing, so its work is what the
+    # predictor counts when it samples every vertex.
+    kern = spatial._kernels()
+    pts, cols, centre, index, order = _band_setup(seed)
+    best = spatial._solve(pts, **FORCE_PRUNED)[0]
+    found = np.full(3, -1, dtype=np.int64)
+    value, stop, work = kern.band_search(*index, best, found, REL_BOUND_ROUNDING, 1e-9,
+                                         math.inf, 0, 1)
+    assert stop == -1 and value >= best
+    predicted = kern.band_work(*index, best, REL_BOUND_ROUNDING, 1e-9, len(pts), math.inf)
+    assert predicted == pytest.approx(work, rel=1e-12)
+    assert work > 0
+    # A budget stops it part way, at a vertex it did not search.
+    value, stop, part = kern.band_search(*index, best, found, REL_BOUND_ROUNDING, 1e-9,
+                                         0.5 * work, 0, 1)
+    assert 0 < stop < len(pts) and part < work
 
 
 def test_concurrent_callers_share_the_pool():
@@ -720,7 +931,7 @@ def test_concurrent_callers_share_the_pool():
     # the one pool worker, and every answer must be the one a lone call gives.
     rng = np.random.default_rng(8)
     hulls = []
-    for scale in ((1.0, 0.7, 0.4), (1.0, 1.0, 0.3), (1.0, 0.5, 0.5)):
+    for scale in ((1.0, 0.7, 0.4), (1.0, 1.0, 0.3), (1.0, 0.5, 0.5), (1.0, 1.0, 1.0)):
         pts = rng.normal(size=(1100, 3))
         hulls.append(pts / np.linalg.norm(pts, axis=1, keepdims=True) * scale)
     alone = [spatial.max_circumscribing_prism(h, threads=2).outer_side for h in hulls]
