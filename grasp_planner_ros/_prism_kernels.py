@@ -1197,43 +1197,42 @@ def branch_and_bound(cols, sqn, ibuf, clusters, roots, root_frames, root_half, d
 # pair (i, j): queries only look at rows from their own row down.
 
 
-@njit(cache=True, nogil=True, inline='always', error_model='numpy')
-def _longitude_bound(c, zu, z, rho_u, lower):
-    """
-    Return (c - zu z) / (rho_u sqrt(1 - z^2)), the cos(longitude offset) where u.d = c at z.
-
-    Where the denominator vanishes (a pole, or u on the axis) the conservative infinity.
-    """
-    den = rho_u * math.sqrt(max(0.0, 1.0 - z * z))
-    num = c - zu * z
-    if den < 1e-300:
-        if lower:
-            return -np.inf if num <= 0.0 else np.inf
-        return np.inf if num >= 0.0 else -np.inf
-    return num / den
+#: Coefficients of acos(x) ~ sqrt(1 - x) p(x) on [0, 1] (Abramowitz and Stegun 4.4.46), and
+#: an error bound (the polynomial's is 2.2e-8, measured on 2e6 points) for the band runs.
+_ACOS_POLY = (1.5707963050, -0.2145988016, 0.0889789874, -0.0501743046, 0.0308918810,
+              -0.0170881256, 0.0066700901, -0.0012624911)
+_ACOS_ERROR = 1e-7
 
 
 @njit(cache=True, nogil=True, inline='always')
-def _phi_index(phi, bins, q, lo, hi, a, after):
-    """Return the first index in lo:hi of row q with phi > a (after) or phi >= a."""
+def _acos(x):
+    """Return acos(x) for x in [-1, 1] to within ``_ACOS_ERROR`` (a quarter of libm's cost)."""
+    t = abs(x)
+    p = _ACOS_POLY[7]
+    for c in range(6, -1, -1):
+        p = p * t + _ACOS_POLY[c]
+    a = math.sqrt(max(0.0, 1.0 - t)) * p
+    return a if x >= 0.0 else math.pi - a
+
+
+@njit(cache=True, nogil=True, inline='always')
+def _phi_index(bins, q, a, after):
+    """
+    Return a run end of row q from its longitude table alone, one bin of slack each way.
+
+    With ``after`` False an index at or before the row's first with longitude >= a; with
+    ``after`` True one past every index with longitude <= a.  (Refining it on the
+    longitudes themselves would cost two cache misses a run on large hulls.)
+    """
     nb = bins.shape[1] - 1
-    b = min(max(int((a + math.pi) * (nb / (2.0 * math.pi))), 0), nb)
-    k = bins[q, b]
+    b = int(math.floor((a + math.pi) * (nb / (2.0 * math.pi))))
     if after:
-        while k < hi and phi[k] <= a:
-            k += 1
-        while k > lo and phi[k - 1] > a:
-            k -= 1
-    else:
-        while k < hi and phi[k] < a:
-            k += 1
-        while k > lo and phi[k - 1] >= a:
-            k -= 1
-    return k
+        return bins[q, min(max(b + 2, 0), nb)]
+    return bins[q, min(max(b - 1, 0), nb)]
 
 
 @njit(cache=True, nogil=True, inline='always')
-def _arc(phi, bins, q, lo, hi, a, b, out, m):
+def _arc(bins, q, lo, hi, a, b, out, m):
     """Append the index runs of row q with longitude in [a, b] (b - a < 2 pi wraps) to out."""
     two_pi = 2.0 * math.pi
     if b - a >= two_pi:
@@ -1245,53 +1244,93 @@ def _arc(phi, bins, q, lo, hi, a, b, out, m):
     while a < -math.pi:
         a += two_pi
         b += two_pi
-    out[m, 0] = _phi_index(phi, bins, q, lo, hi, a, False)
+    out[m, 0] = _phi_index(bins, q, a, False)
     if b <= math.pi:
-        out[m, 1] = _phi_index(phi, bins, q, lo, hi, b, True)
+        out[m, 1] = _phi_index(bins, q, b, True)
         return m + 1
     out[m, 1] = hi
     out[m + 1, 0] = lo
-    out[m + 1, 1] = _phi_index(phi, bins, q, lo, hi, b - two_pi, True)
+    out[m + 1, 1] = _phi_index(bins, q, b - two_pi, True)
     return m + 2
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
-def _band_runs(phi, bins, q, lo, hi, phi_u, zu, rho_u, c_lo, c_hi, z0, z1, margin, out):
+@njit(cache=True, nogil=True, inline='always', error_model='numpy')
+def _band_runs(bins, zlim, q, lo, hi, phi_u, zu, inv_rho, c_lo, c_hi, zs_lo, zs_hi, margin,
+               out):
     """
     Write the index runs of row q that may hold directions d with c_lo <= u.d <= c_hi.
 
-    The runs [out[e, 0], out[e, 1]) lie in the row's indices lo:hi, its directions' z in
-    [z0, z1]; returns their number (at most 4).
+    The runs [out[e, 0], out[e, 1]) lie in the row's indices lo:hi; returns their number
+    (at most 4).  u = (rho_u cos phi_u, rho_u sin phi_u, zu), ``inv_rho`` = 1 / rho_u (inf
+    on the axis); ``zs_lo``, ``zs_hi`` = zu / c_lo, zu / c_hi (anything outside [-1, 1] when
+    c is 0); ``zlim`` (4, rows): the row's least and largest direction z and the
+    reciprocals of sqrt(1 - z^2) there (inf at a pole).
 
-    u = (rho_u cos phi_u, rho_u sin phi_u, zu).  For d at height z and longitude offset t,
-    u.d = rho_u sqrt(1 - z^2) cos t + zu z, increasing in cos t, so the row's offsets with
-    some z in [z0, z1] in the band have cos t in [X_a, X_b]: X_a the least over z of
-    (c_lo - zu z) / (rho_u sqrt(1 - z^2)), X_b the largest of (c_hi - ...), each at an end or
-    at z = zu / c.  Widened by ``margin`` (cosines and radians) against rounding.
+    For d at height z and longitude offset t, u.d = rho_u sqrt(1 - z^2) cos t + zu z,
+    increasing in cos t, so the row's offsets with some z in [z0, z1] in the band have
+    cos t in [X_a, X_b]: X_a the least over z of (c_lo - zu z) / (rho_u sqrt(1 - z^2)), X_b
+    the largest of (c_hi - ...), each at an end or at z = zu / c (the only stationary
+    point).  A query on the axis, or a row with a direction on it, takes the whole row.
+    Widened by ``margin`` (cosines and radians) against rounding.
     """
-    xa = min(_longitude_bound(c_lo, zu, z0, rho_u, True),
-             _longitude_bound(c_lo, zu, z1, rho_u, True))
-    if c_lo != 0.0 and z0 < zu / c_lo < z1:
-        xa = min(xa, _longitude_bound(c_lo, zu, zu / c_lo, rho_u, True))
-    xb = max(_longitude_bound(c_hi, zu, z0, rho_u, False),
-             _longitude_bound(c_hi, zu, z1, rho_u, False))
-    if c_hi != 0.0 and z0 < zu / c_hi < z1:
-        xb = max(xb, _longitude_bound(c_hi, zu, zu / c_hi, rho_u, False))
-    xa -= margin
-    xb += margin
+    inv0, inv1 = zlim[2, q], zlim[3, q]
+    if inv_rho == np.inf or inv0 == np.inf or inv1 == np.inf:
+        out[0, 0], out[0, 1] = lo, hi
+        return 1
+    z0, z1 = zlim[0, q], zlim[1, q]
+    xa = min((c_lo - zu * z0) * inv0, (c_lo - zu * z1) * inv1)
+    if z0 < zs_lo < z1:
+        xa = min(xa, (c_lo - zu * zs_lo) / math.sqrt(1.0 - zs_lo * zs_lo))
+    xb = max((c_hi - zu * z0) * inv0, (c_hi - zu * z1) * inv1)
+    if z0 < zs_hi < z1:
+        xb = max(xb, (c_hi - zu * zs_hi) / math.sqrt(1.0 - zs_hi * zs_hi))
+    xa = xa * inv_rho - margin
+    xb = xb * inv_rho + margin
     if xa > 1.0 or xb < -1.0 or xa > xb:
         return 0
-    t0 = max(0.0, (math.acos(xb) if xb < 1.0 else 0.0) - margin)
-    t1 = min(math.pi, (math.acos(xa) if xa > -1.0 else math.pi) + margin)
+    t0 = max(0.0, (_acos(xb) if xb < 1.0 else 0.0) - margin - _ACOS_ERROR)
+    t1 = min(math.pi, (_acos(xa) if xa > -1.0 else math.pi) + margin + _ACOS_ERROR)
     if t0 <= 2.0 * margin:
         if t1 >= math.pi - 2.0 * margin:
             out[0, 0], out[0, 1] = lo, hi
             return 1
-        return _arc(phi, bins, q, lo, hi, phi_u - t1, phi_u + t1, out, 0)
+        return _arc(bins, q, lo, hi, phi_u - t1, phi_u + t1, out, 0)
     if t1 >= math.pi - 2.0 * margin:
-        return _arc(phi, bins, q, lo, hi, phi_u + t0, phi_u + 2.0 * math.pi - t0, out, 0)
-    m = _arc(phi, bins, q, lo, hi, phi_u + t0, phi_u + t1, out, 0)
-    return _arc(phi, bins, q, lo, hi, phi_u - t1, phi_u - t0, out, m)
+        return _arc(bins, q, lo, hi, phi_u + t0, phi_u + 2.0 * math.pi - t0, out, 0)
+    m = _arc(bins, q, lo, hi, phi_u + t0, phi_u + t1, out, 0)
+    return _arc(bins, q, lo, hi, phi_u - t1, phi_u - t0, out, m)
+
+
+@njit(cache=True, nogil=True, inline='always', error_model='numpy')
+def _query(uz, c):
+    """Return (1 / rho_u, zu / c) for :func:`_band_runs` (inf, or 2 when c is 0)."""
+    rho = math.sqrt(max(0.0, 1.0 - uz * uz))
+    return (1.0 / rho if rho > 0.0 else np.inf), (uz / c if c != 0.0 else 2.0)
+
+
+@njit(cache=True, nogil=True)
+def band_runs(bins, zlim, q, lo, hi, u, c_lo, c_hi, margin, out):
+    """Return :func:`_band_runs` for the unit direction u (3,) (for tests)."""
+    inv_rho, zs_lo = _query(u[2], c_lo)
+    _, zs_hi = _query(u[2], c_hi)
+    return _band_runs(bins, zlim, q, lo, hi, math.atan2(u[1], u[0]), u[2], inv_rho, c_lo,
+                      c_hi, zs_lo, zs_hi, margin, out)
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _band_count(x, y, z, radii, lo, hi, ux, uy, uz, c_lo, c_hi):
+    """
+    Return how many k in lo:hi have c_lo r_k <= u.w_k <= c_hi r_k (:func:`_band_vertex`).
+
+    Contiguous, with an integer count as the only reduction: the loop vectorises.  The
+    visit that follows a non-zero count repeats the test exactly (reassociation may move a
+    borderline vertex across; the bands carry a margin far above that).
+    """
+    n = 0
+    for k in range(lo, hi):
+        c = ux * x[k] + uy * y[k] + uz * z[k]
+        n += (c >= c_lo * radii[k]) & (c <= c_hi * radii[k])
+    return n
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -1301,7 +1340,7 @@ def _row_of(z, rows_count):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best, best_t,
+def _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
                  slack, margin, score, runs, runs3):
     """
     Search the multisets i <= j <= k from vertex i; return (best, work).
@@ -1347,7 +1386,9 @@ def _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best, best
                            min(th + a1, 2.0 * math.pi - th - a1))
             q_first = max(ri, _row_of(math.cos(max(0.0, pmin - margin)) + margin, nrows))
             q_last = _row_of(math.cos(min(math.pi, pmax + margin)) - margin, nrows)
-    rho_i = math.sqrt(max(0.0, 1.0 - dzi * dzi))
+    inv_rho, zs_lo = _query(dzi, c_lo)
+    _, zs_hi = _query(dzi, c_hi)
+    phi_i = math.atan2(y[i], x[i])
     for q in range(q_first, q_last + 1):
         lo, hi = start[q], start[q + 1]
         first = i if q == ri else lo
@@ -1358,11 +1399,18 @@ def _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best, best
             n_runs = 1
             runs[0, 0], runs[0, 1] = lo, hi
         else:
-            n_runs = _band_runs(phi, bins, q, lo, hi, phi[i], dzi, rho_i, c_lo, c_hi,
-                                zlim[0, q], zlim[1, q], margin, runs)
+            n_runs = _band_runs(bins, zlim, q, lo, hi, phi_i, dzi, inv_rho, c_lo, c_hi, zs_lo,
+                                zs_hi, margin, runs)
         for e in range(n_runs):
-            for j in range(max(first, runs[e, 0]), runs[e, 1]):
-                work += 1.0
+            j_lo, j_hi = max(first, runs[e, 0]), runs[e, 1]
+            if j_lo >= j_hi:
+                continue
+            work += j_hi - j_lo
+            # Most runs hold no pair of the band: count first, vectorised, then visit.
+            if j_lo != i and _band_count(x, y, z, radii, j_lo, j_hi, dxi, dyi, dzi, c_lo,
+                                         c_hi) == 0:
+                continue
+            for j in range(j_lo, j_hi):
                 # The cosine of the pair's angle, times r_j, against the band.
                 cj = dxi * x[j] + dyi * y[j] + dzi * z[j]
                 if j != i and (cj < c_lo * radii[j] or cj > c_hi * radii[j]):
@@ -1406,7 +1454,7 @@ def _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best, best
                     psi = math.acos(max(-1.0, g3)) + margin
                     k_first = max(rj, _row_of(math.cos(max(0.0, th - psi)) + margin, nrows))
                     k_last = _row_of(math.cos(min(math.pi, th + psi)) - margin, nrows)
-                    rho_u = math.sqrt(max(0.0, 1.0 - uzn * uzn))
+                    inv_rho_u, zs3 = _query(uzn, g3)
                     phi_u = math.atan2(uy, ux)
                     cc = 2.0 * s2
                     cx, cy, cz = cc * ux, cc * uy, cc * uz
@@ -1416,8 +1464,8 @@ def _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best, best
                         if first3 >= hi3:
                             continue
                         work += 15.0
-                        n3 = _band_runs(phi, bins, qq, lo3, hi3, phi_u, uzn, rho_u, g3, 2.0,
-                                        zlim[0, qq], zlim[1, qq], margin, runs3)
+                        n3 = _band_runs(bins, zlim, qq, lo3, hi3, phi_u, uzn, inv_rho_u, g3,
+                                        2.0, zs3, 1.0, margin, runs3)
                         for e3 in range(n3):
                             for k in range(max(first3, runs3[e3, 0]), runs3[e3, 1]):
                                 work += 1.0
@@ -1436,18 +1484,19 @@ def _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best, best
 
 
 @njit(cache=True, nogil=True)
-def band_search(cols, radii, phi, rows, start, zlim, bins, best, best_t, slack, margin, budget,
-                first, step):
+def band_search(cols, radii, rows, start, zlim, bins, best, best_t, slack, margin, budget, first,
+                step):
     """
     Return (max(best, max P over the multisets i <= j <= k), stop, work) by the band search.
 
     The index: ``cols`` (3, h) the vertices minus the origin, ``radii`` (h,) their norms,
-    ``phi`` (h,) their directions' longitudes, ``rows`` (h,) their rows; vertices sorted by
-    row, then longitude; row q holds start[q]:start[q + 1], its directions' z in
-    [zlim[0, q], zlim[1, q]]; ``bins`` (rows, nb + 1): bins[q, b] the first index of row q
-    with longitude >= -pi + 2 pi b / nb.  Only the vertices i = first,
-    first + step, ... start multisets (threads share them out); ``stop`` and ``work`` as for
-    :func:`enumerate_pruned` (work in units of about 10 ns).  Pruning is strict with the
+    ``rows`` (h,) their rows; vertices sorted by row, then longitude; row q holds
+    start[q]:start[q + 1], its directions' z in [zlim[0, q], zlim[1, q]] and
+    zlim[2:, q] = 1 / sqrt(1 - z^2) there; ``bins`` (rows, nb + 1): bins[q, b] the first
+    index of row q with longitude >= -pi + 2 pi b / nb (the row's end for b = nb).  Only
+    the vertices i = first, first + step, ... start multisets (threads share them out);
+    ``stop`` and ``work`` as for :func:`enumerate_pruned` (work in units of about 10 ns,
+    see :func:`_band_vertex`).  Pruning is strict with the
     relative ``slack``, and every direction test is widened by ``margin``.
     """
     big_r = radii.max()
@@ -1457,35 +1506,44 @@ def band_search(cols, radii, phi, rows, start, zlim, bins, best, best_t, slack, 
     for i in range(first, cols.shape[1], step):
         if work > budget:
             return best, i, work
-        best, w = _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best,
+        best, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best,
                                best_t, slack, margin, True, runs, runs3)
         work += w
     return best, -1, work
 
 
 @njit(cache=True, nogil=True)
-def band_work(cols, radii, phi, rows, start, zlim, bins, best, slack, margin, samples,
+def band_work(cols, radii, rows, start, zlim, bins, best, best_t, slack, margin, samples,
               limit):
     """
-    Return the predicted work of :func:`band_search` from a lower bound ``best``.
+    Return (predicted work of :func:`band_search`, raised lower bound).
 
-    ``samples`` vertices evenly spread over the index are searched without scoring; their
-    mean work times h is returned (the search's own best only grows, so it does about this
-    much or less).  Stops with a prediction above ``limit`` as soon as the sampled work
-    alone implies one.
+    ``samples`` vertices evenly spread over the index are searched twice: first scoring,
+    which raises ``best`` (best_t receives the triple when it does), then from that bound
+    without scoring, whose mean work times h is the prediction (the search's own best only
+    grows, so it does about this much or less).  The first pass stops once its work passes
+    four times ``limit``'s share; the second with a prediction above ``limit`` as soon as
+    the sampled work alone implies one.
     """
     h = cols.shape[1]
     big_r = radii.max()
     runs = np.empty((4, 2), dtype=np.int64)
     runs3 = np.empty((4, 2), dtype=np.int64)
-    best_t = np.zeros(3, dtype=np.int64)
     count = min(samples, h)
     acc = 0.0
     for s in range(count):
         i = int((s + 0.5) * h / count)
-        _, w = _band_vertex(cols, radii, phi, rows, start, zlim, bins, i, big_r, best,
-                            best_t, slack, margin, False, runs, runs3)
+        best, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
+                               slack, margin, True, runs, runs3)
+        acc += w
+        if acc * h > 4.0 * limit * count:
+            break
+    acc = 0.0
+    for s in range(count):
+        i = int((s + 0.5) * h / count)
+        _, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
+                            slack, margin, False, runs, runs3)
         acc += w
         if acc * h > limit * count:
-            return acc * h / (s + 1)
-    return acc * h / count
+            return acc * h / (s + 1), best
+    return acc * h / count, best

@@ -488,7 +488,7 @@ def _band_index(cols, origin, rows_per_root=_BAND_ROWS_PER_ROOT):
 
     ``index`` is the tuple of arrays :func:`_prism_kernels.band_search` takes first (the
     vertices in ``order``: by row of equal direction height, then by longitude).  About
-    36 bytes per vertex besides the shifted coordinates.
+    20 bytes per vertex besides the shifted coordinates.
     """
     h = cols.shape[1]
     nrows = max(1, int(round(rows_per_root * math.sqrt(h))))
@@ -503,17 +503,21 @@ def _band_index(cols, origin, rows_per_root=_BAND_ROWS_PER_ROOT):
     shifted = cols[:, order]
     shifted -= origin[:, None]
     start = np.searchsorted(row, np.arange(nrows + 1))
-    zlim = np.zeros((2, nrows))
+    zlim = np.zeros((4, nrows))
     full = np.flatnonzero(start[1:] > start[:-1])
     zlim[0, full] = np.minimum.reduceat(z, start[full])
     zlim[1, full] = np.maximum.reduceat(z, start[full])
     del z
+    across = np.sqrt(np.maximum(0.0, 1.0 - zlim[:2] * zlim[:2]))
+    zlim[2:] = np.inf
+    np.divide(1.0, across, out=zlim[2:], where=across > 0.0)
     nb = 1 << max(0, math.ceil(math.log2(max(1.0, 0.5 * h / nrows))))
     edges = -math.pi + np.arange(nb + 1) * (2.0 * math.pi / nb)
+    edges[-1] = np.inf                  # arctan2 may return pi itself
     bins = np.empty((nrows, nb + 1), dtype=np.int32)
     for q in range(nrows):
         bins[q] = start[q] + np.searchsorted(phi[start[q]:start[q + 1]], edges)
-    return (shifted, radii, phi, row, start, zlim, bins), order
+    return (shifted, radii, row, start, zlim, bins), order
 
 
 def _band_centre(cols, sqn, round_radii, best):
@@ -544,24 +548,29 @@ def _band_centre(cols, sqn, round_radii, best):
 
 def _band_plan(cols, round_hull, best, per_vertex, rival):
     """
-    Return (predicted work, index, order) of the band search, or None where it should not run.
+    Return (predicted work, index, order, best, triple) of the band search.
 
-    It runs on a round hull (``round_hull`` from :func:`_band_centre`) when its work is
-    predicted to be at most ``per_vertex`` per vertex and less than ``rival`` (another
-    search's): first from its least work, before the index is built, then from a sample of
-    its vertices.
+    It should run on a round hull (``round_hull`` from :func:`_band_centre`) only when its
+    work is predicted to be at most ``per_vertex`` times h times max(1, sqrt(h / 1e4)) (its
+    work per vertex grows like sqrt(h) on a sphere) and less than ``rival`` (another
+    search's): first from its least work, before the index is built (None then), then
+    from a sample of its vertices (predicted work inf then).  The sample's search may raise
+    the lower bound ``best``: ``triple`` (columns of cols) attains the returned one, or is
+    None.
     """
     h = cols.shape[1]
     centre, least = round_hull
-    limit = min(per_vertex * h, rival)
+    limit = min(per_vertex * h * max(1.0, math.sqrt(h / 1e4)), rival)
     if not least <= limit:
         return None
     index, order = _band_index(cols, centre)
-    predicted = _kernels().band_work(*index, best, REL_BOUND_ROUNDING, REL_DIRECTION_ROUNDING,
-                                     _BAND_SAMPLES, limit)
+    found = np.full(3, -1, dtype=np.int64)
+    predicted, raised = _kernels().band_work(*index, best, found, REL_BOUND_ROUNDING,
+                                             REL_DIRECTION_ROUNDING, _BAND_SAMPLES, limit)
+    triple = order[found] if found[0] >= 0 and raised > best else None
     if not predicted <= limit:
-        return None
-    return predicted, index, order
+        return math.inf, None, None, max(best, raised), triple
+    return predicted, index, order, max(best, raised), triple
 
 
 def _pruned_plan(cols, frames, values, triples, best):
@@ -591,7 +600,7 @@ def _band_run(plan, best, threads, budget):
     Returns (value, triple in the plan's columns or None, complete).
     """
     kern = _kernels()
-    _, index, order = plan
+    index, order = plan[1], plan[2]
 
     def share(args):
         first, share_budget = args
@@ -625,8 +634,10 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
     to ``threads`` threads (None: :func:`default_threads`), each with its share of the work;
     the pruned enumeration only past its first ``pruned_serial`` work.  Before those, round
     hulls (radii about their sphere centre at least ``band_round`` of the largest) take the
-    band search when its predicted work is at most ``band_per_vertex`` per vertex, stopped
-    after ``band_work`` (None: twice that limit; its best triple then seeds the rest).  Threads
+    band search when its predicted work is at most ``band_per_vertex`` per vertex (more
+    past 1e4 vertices, see :func:`_band_plan`), stopped after ``band_work`` (None: twice
+    the larger of the prediction and ``band_per_vertex`` h; its best triple then seeds the
+    rest).  Threads
     past the first are spent only while their work space fits in ``spare_bytes``
     (:func:`search_threads`).
     """
@@ -660,10 +671,14 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
         pruned = None
         plan = _band_plan(cols, round_hull, best, band_per_vertex, rival)
         del round_hull
+        if plan is not None and plan[4] is not None:
+            best, best_t = plan[3], plan[4]
+        if plan is not None and plan[1] is None:
+            plan = None
         if plan is None and rival < math.inf:
             pruned = _pruned_plan(cols, frames, values, triples, best)
     if plan is not None:
-        budget = 2.0 * band_per_vertex * h if band_work is None else band_work
+        budget = 2.0 * max(plan[0], band_per_vertex * h) if band_work is None else band_work
         value, found, complete = _band_run(plan, best, threads['band'], budget)
         if found is not None and value > best:
             best, best_t = value, found

@@ -849,7 +849,8 @@ def _band_setup(seed, count=400):
 @pytest.mark.parametrize('seed', range(4))
 def test_band_index_rows_and_longitude_table(seed):
     pts, cols, centre, index, order = _band_setup(seed)
-    shifted, radii, phi, rows, start, zlim, bins = index
+    shifted, radii, rows, start, zlim, bins = index
+    phi = np.arctan2(shifted[1], shifted[0])
     assert sorted(order) == list(range(len(pts)))
     assert np.array_equal(shifted, cols[:, order] - centre[:, None])
     assert np.allclose(radii, np.linalg.norm(shifted, axis=0), rtol=1e-15)
@@ -863,9 +864,10 @@ def test_band_index_rows_and_longitude_table(seed):
         assert np.all(rows[run] == q) and np.all(np.diff(phi[run]) >= 0)
         if start[q + 1] > start[q]:
             assert zlim[0, q] == z[run].min() and zlim[1, q] == z[run].max()
+            assert np.allclose(zlim[2:, q], 1 / np.sqrt(1 - zlim[:2, q] ** 2), rtol=1e-15)
         nb = bins.shape[1] - 1
         for b in range(nb + 1):
-            edge = -np.pi + 2 * np.pi * b / nb
+            edge = -np.pi + 2 * np.pi * b / nb if b < nb else np.inf
             assert bins[q, b] == start[q] + np.count_nonzero(phi[run] < edge)
 
 
@@ -875,7 +877,7 @@ def test_band_runs_hold_every_direction_of_the_band(seed):
     # c_lo <= u.d <= c_hi lies in one of them (bands of all widths, caps, the poles).
     kern = spatial._kernels()
     pts, cols, centre, index, order = _band_setup(seed, count=2000)
-    shifted, radii, phi, rows, start, zlim, bins = index
+    shifted, radii, rows, start, zlim, bins = index
     dirs = shifted / radii
     rng = np.random.default_rng(seed)
     out = np.empty((4, 2), dtype=np.int64)
@@ -891,13 +893,11 @@ def test_band_runs_hold_every_direction_of_the_band(seed):
         queries.append((u, c_lo, c_hi))
     for u, c_lo, c_hi in queries:
         cos = u @ dirs
-        rho = np.sqrt(max(0.0, 1.0 - u[2] ** 2))
         for q in range(len(start) - 1):
             lo, hi = start[q], start[q + 1]
             if lo == hi:
                 continue
-            n = kern._band_runs(phi, bins, q, lo, hi, math.atan2(u[1], u[0]), u[2], rho,
-                                c_lo, c_hi, zlim[0, q], zlim[1, q], 1e-9, out)
+            n = kern.band_runs(bins, zlim, q, lo, hi, u, c_lo, c_hi, 1e-9, out)
             inside = np.zeros(hi - lo, dtype=bool)
             for e in range(n):
                 assert lo <= out[e, 0] <= out[e, 1] <= hi
@@ -917,8 +917,18 @@ def test_band_work_prediction_is_exact_when_every_vertex_is_sampled(seed):
     value, stop, work = kern.band_search(*index, best, found, REL_BOUND_ROUNDING, 1e-9,
                                          math.inf, 0, 1)
     assert stop == -1 and value >= best
-    predicted = kern.band_work(*index, best, REL_BOUND_ROUNDING, 1e-9, len(pts), math.inf)
+    predicted, raised = kern.band_work(*index, best, found, REL_BOUND_ROUNDING, 1e-9,
+                                       len(pts), math.inf)
+    assert raised == best
     assert predicted == pytest.approx(work, rel=1e-12)
+    # From a lower bound below the optimum the sample's own search raises it to a value a
+    # triple attains.
+    found[:] = -1
+    _, raised = kern.band_work(*index, best * (1 - 1e-2), found, REL_BOUND_ROUNDING, 1e-9,
+                               32, math.inf)
+    assert best * (1 - 1e-2) < raised <= best * (1 + 1e-12)
+    assert spatial.procrustes_value(*index[0][:, found].T) == pytest.approx(raised,
+                                                                            rel=1e-12)
     assert work > 0
     # A budget stops it part way, at a vertex it did not search.
     value, stop, part = kern.band_search(*index, best, found, REL_BOUND_ROUNDING, 1e-9,
