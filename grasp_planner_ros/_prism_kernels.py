@@ -225,6 +225,38 @@ def _third_count(x, y, z, r2, lo, hi, cx, cy, cz, thr):
     return n
 
 
+@njit(cache=True, nogil=True, inline='always')
+def _pair_terms(xi, yi, zi, xj, yj, zj):
+    """
+    Return (P2, s2, u*_x, u*_y, u*_z) of the pair of vertices i, j (see :func:`_pair_rows`).
+
+    Branch-free, so loops over it vectorise.
+    """
+    r = 0.5 * _SQRT3
+    ex, ey = -0.5, -0.5 * _SQRT3
+    m1x, m1y, m1z = xi - 0.5 * xj, yi - 0.5 * yj, zi - 0.5 * zj
+    m2x, m2y, m2z = r * xj, r * yj, r * zj
+    g11 = m1x * m1x + m1y * m1y + m1z * m1z
+    g22 = m2x * m2x + m2y * m2y + m2z * m2z
+    g12 = m1x * m2x + m1y * m2y + m1z * m2z
+    tr = g11 + g22
+    # sqrt(det G) = |m1 x m2| from the cross product (no cancellation), and
+    # s2 = sqrt(det G) / s1 with s1 = (P2 + sqrt(tr - 2 sqrt(det G))) / 2: both to rounding
+    # even for (nearly) rank-1 pairs.
+    cx = m1y * m2z - m1z * m2y
+    cy = m1z * m2x - m1x * m2z
+    cz = m1x * m2y - m1y * m2x
+    rd = math.sqrt(cx * cx + cy * cy + cz * cz)
+    big = math.sqrt(tr + 2.0 * rd)
+    s1 = 0.5 * (big + math.sqrt(max(tr - 2.0 * rd, 0.0)))
+    ok = rd * big > 1e-300
+    s2 = rd / s1 if ok else 0.0
+    f = 1.0 / (rd * big) if ok else 0.0
+    y0 = f * ((g22 + rd) * ex - g12 * ey)
+    y1 = f * (-g12 * ex + (g11 + rd) * ey)
+    return big, s2, m1x * y0 + m2x * y1, m1y * y0 + m2y * y1, m1z * y0 + m2z * y1
+
+
 @njit(cache=True, nogil=True, fastmath=_FAST)
 def _pair_rows(x, y, z, i, lo, hi, out):
     """
@@ -236,35 +268,10 @@ def _pair_rows(x, y, z, i, lo, hi, out):
     u* = Q e_2.  out (5, >= hi - lo) receives rows P2, s2, u*_x, u*_y, u*_z; s2 is 0 where
     A is (numerically) rank-deficient.  Branch-free, so the loop vectorises.
     """
-    r = 0.5 * _SQRT3
-    ex, ey = -0.5, -0.5 * _SQRT3
     for j in range(lo, hi):
-        m1x, m1y, m1z = x[i] - 0.5 * x[j], y[i] - 0.5 * y[j], z[i] - 0.5 * z[j]
-        m2x, m2y, m2z = r * x[j], r * y[j], r * z[j]
-        g11 = m1x * m1x + m1y * m1y + m1z * m1z
-        g22 = m2x * m2x + m2y * m2y + m2z * m2z
-        g12 = m1x * m2x + m1y * m2y + m1z * m2z
-        tr = g11 + g22
-        # sqrt(det G) = |m1 x m2| from the cross product (no cancellation), and
-        # s2 = sqrt(det G) / s1 with s1 = (P2 + sqrt(tr - 2 sqrt(det G))) / 2: both to
-        # rounding even for (nearly) rank-1 pairs.
-        cx = m1y * m2z - m1z * m2y
-        cy = m1z * m2x - m1x * m2z
-        cz = m1x * m2y - m1y * m2x
-        rd = math.sqrt(cx * cx + cy * cy + cz * cz)
-        big = math.sqrt(tr + 2.0 * rd)
-        s1 = 0.5 * (big + math.sqrt(max(tr - 2.0 * rd, 0.0)))
-        ok = rd * big > 1e-300
-        s2 = rd / s1 if ok else 0.0
-        f = 1.0 / (rd * big) if ok else 0.0
-        y0 = f * ((g22 + rd) * ex - g12 * ey)
-        y1 = f * (-g12 * ex + (g11 + rd) * ey)
         c = j - lo
-        out[0, c] = big
-        out[1, c] = s2
-        out[2, c] = m1x * y0 + m2x * y1
-        out[3, c] = m1y * y0 + m2y * y1
-        out[4, c] = m1z * y0 + m2z * y1
+        out[0, c], out[1, c], out[2, c], out[3, c], out[4, c] = _pair_terms(
+            x[i], y[i], z[i], x[j], y[j], z[j])
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -1231,7 +1238,7 @@ def _phi_index(bins, q, a, after):
     return bins[q, min(max(b - 1, 0), nb)]
 
 
-@njit(cache=True, nogil=True, inline='always')
+@njit(cache=True, nogil=True)
 def _arc(bins, q, lo, hi, a, b, out, m):
     """Append the index runs of row q with longitude in [a, b] (b - a < 2 pi wraps) to out."""
     two_pi = 2.0 * math.pi
@@ -1254,7 +1261,7 @@ def _arc(bins, q, lo, hi, a, b, out, m):
     return m + 2
 
 
-@njit(cache=True, nogil=True, inline='always', error_model='numpy')
+@njit(cache=True, nogil=True, error_model='numpy')
 def _band_runs(bins, zlim, q, lo, hi, phi_u, zu, inv_rho, c_lo, c_hi, zs_lo, zs_hi, margin,
                out):
     """
@@ -1355,8 +1362,6 @@ def _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
     x, y, z = cols[0], cols[1], cols[2]
     grow = 1.0 + slack
     loose = 1.0 + 1e3 * slack
-    r = 0.5 * _SQRT3
-    ex, ey = -0.5, -0.5 * _SQRT3
     third = 2.0 * math.pi / 3.0
     work = 0.0
     a = radii[i]
@@ -1415,30 +1420,10 @@ def _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
                 cj = dxi * x[j] + dyi * y[j] + dzi * z[j]
                 if j != i and (cj < c_lo * radii[j] or cj > c_hi * radii[j]):
                     continue
-                m1x, m1y, m1z = x[i] - 0.5 * x[j], y[i] - 0.5 * y[j], z[i] - 0.5 * z[j]
-                m2x, m2y, m2z = r * x[j], r * y[j], r * z[j]
-                g11 = m1x * m1x + m1y * m1y + m1z * m1z
-                g22 = m2x * m2x + m2y * m2y + m2z * m2z
-                g12 = m1x * m2x + m1y * m2y + m1z * m2z
-                tr = g11 + g22
-                qx = m1y * m2z - m1z * m2y
-                qy = m1z * m2x - m1x * m2z
-                qz = m1x * m2y - m1y * m2x
-                rd = math.sqrt(qx * qx + qy * qy + qz * qz)
-                p2 = math.sqrt(tr + 2.0 * rd)
+                p2, s2, ux, uy, uz = _pair_terms(x[i], y[i], z[i], x[j], y[j], z[j])
                 if (p2 + big_r) * grow < best:
                     continue
                 work += 10.0
-                # The pair's s2 and third face normal u* (as in _pair_rows).
-                s1 = 0.5 * (p2 + math.sqrt(max(tr - 2.0 * rd, 0.0)))
-                ok = rd * p2 > 1e-300
-                s2 = rd / s1 if ok else 0.0
-                f = 1.0 / (rd * p2) if ok else 0.0
-                y0 = f * ((g22 + rd) * ex - g12 * ey)
-                y1 = f * (-g12 * ex + (g11 + rd) * ey)
-                ux = m1x * y0 + m2x * y1
-                uy = m1y * y0 + m2y * y1
-                uz = m1z * y0 + m2z * y1
                 tau = best / loose - p2 + s2
                 need = tau * tau - s2 * s2
                 rj = rows[j]

@@ -186,7 +186,7 @@ class GraspPlannerNode(Node):
         out_qos = output_qos(self._config.output_queue_depth)
         # Load the 3-D solver's compiled loops before the topics exist: once the node is
         # visible its first solid plans at full speed, and a burst of queued messages cannot
-        # build up behind a compile (about 0.7 s from numba's cache, 3 s without).
+        # build up behind a compile (about 0.8 s from numba's cache, 24 s without).
         try:
             warm_up()
         except Exception as exc:  # noqa: B902 - planar planning still works without them

@@ -637,9 +637,8 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
     band search when its predicted work is at most ``band_per_vertex`` per vertex (more
     past 1e4 vertices, see :func:`_band_plan`), stopped after ``band_work`` (None: twice
     the larger of the prediction and ``band_per_vertex`` h; its best triple then seeds the
-    rest).  Threads
-    past the first are spent only while their work space fits in ``spare_bytes``
-    (:func:`search_threads`).
+    rest).  Threads past the first are spent only while their work space fits in
+    ``spare_bytes`` (:func:`search_threads`).
     """
     kern = _kernels()
     h = len(pts)
@@ -977,9 +976,9 @@ def warm_up():
     """
     Load the solver's compiled loops now (from numba's on-disk cache, else compile them).
 
-    The first 3-D solve of a process otherwise pays it: about 0.7 s from the cache, about
-    3 s when compiling.  Runs each solver path once on a fixed point set; later calls
-    return at once.
+    The first 3-D solve of a process otherwise pays it: about 0.8 s from the cache, about
+    24 s when compiling (once per install).  Runs each solver path once on a fixed point
+    set; later calls return at once.
     """
     global _WARM
     if _WARM:
