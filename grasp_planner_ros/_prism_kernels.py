@@ -1347,10 +1347,17 @@ def _row_of(z, rows_count):
 
 
 @njit(cache=True, nogil=True, error_model='numpy')
-def _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
+def _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, small_r, best, best_t,
                  slack, margin, score, runs, runs3):
     """
     Search the multisets i <= j <= k from vertex i; return (best, work).
+
+    ``big_r`` and ``small_r`` are the largest and least radius.  Every multiset that can
+    reach ``best`` has its centroid m within mu of the origin: with w = v - o,
+    P^2 <= 2 tr G = sum over pairs |w_a - w_b|^2 = 3 sum |w_a|^2 - 9 |m|^2, so
+    |m|^2 <= R^2 - P^2 / 9.  So its highest vertex has w_z >= -mu (i, first in index
+    order, cannot lie lower than that), and the other two, below i, have w_z summing to at
+    least -3 mu - w_i,z (which ends the rows j is looked for in).
 
     Work units (about 10 ns): 15 per row whose runs are found, one per vertex tested in
     them, 10 per pair kept.  With ``score`` False only count the work (the best is not
@@ -1369,6 +1376,12 @@ def _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
         return best, work
     dxi, dyi, dzi = x[i] / a, y[i] / a, z[i] / a
     ri = rows[i]
+    floor = best / grow
+    mu = math.sqrt(max(0.0, big_r * big_r - floor * floor / 9.0)) + margin * big_r
+    if ri > _row_of(-mu / small_r - margin, nrows):
+        return best, work
+    # The rows of j end where two vertices no higher than the row's highest cannot reach it.
+    low_z = -3.0 * mu - z[i] - margin * big_r
     q_first, q_last = ri, nrows - 1
     c_lo, c_hi = -2.0, 2.0
     t = best / grow - big_r
@@ -1399,6 +1412,9 @@ def _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
         first = i if q == ri else lo
         if first >= hi:
             continue
+        top = zlim[1, q]
+        if 2.0 * (big_r * top if top >= 0.0 else small_r * top) < low_z:
+            break
         work += 15.0
         if c_lo < -1.0:
             n_runs = 1
@@ -1484,14 +1500,14 @@ def band_search(cols, radii, rows, start, zlim, bins, best, best_t, slack, margi
     see :func:`_band_vertex`).  Pruning is strict with the
     relative ``slack``, and every direction test is widened by ``margin``.
     """
-    big_r = radii.max()
+    big_r, small_r = radii.max(), radii.min()
     runs = np.empty((4, 2), dtype=np.int64)
     runs3 = np.empty((4, 2), dtype=np.int64)
     work = 0.0
     for i in range(first, cols.shape[1], step):
         if work > budget:
             return best, i, work
-        best, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best,
+        best, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, small_r, best,
                                best_t, slack, margin, True, runs, runs3)
         work += w
     return best, -1, work
@@ -1511,23 +1527,23 @@ def band_work(cols, radii, rows, start, zlim, bins, best, best_t, slack, margin,
     the sampled work alone implies one.
     """
     h = cols.shape[1]
-    big_r = radii.max()
+    big_r, small_r = radii.max(), radii.min()
     runs = np.empty((4, 2), dtype=np.int64)
     runs3 = np.empty((4, 2), dtype=np.int64)
     count = min(samples, h)
     acc = 0.0
     for s in range(count):
         i = int((s + 0.5) * h / count)
-        best, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
-                               slack, margin, True, runs, runs3)
+        best, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, small_r, best,
+                               best_t, slack, margin, True, runs, runs3)
         acc += w
         if acc * h > 4.0 * limit * count:
             break
     acc = 0.0
     for s in range(count):
         i = int((s + 0.5) * h / count)
-        _, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, best, best_t,
-                            slack, margin, False, runs, runs3)
+        _, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, small_r, best,
+                            best_t, slack, margin, False, runs, runs3)
         acc += w
         if acc * h > limit * count:
             return acc * h / (s + 1), best

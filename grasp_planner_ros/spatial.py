@@ -85,12 +85,15 @@ about the pair's u*.  The unit directions are indexed in rows of equal height (e
 areas), each sorted by longitude with a lookup table, so that a band or a cap is a few
 contiguous runs per row, found in closed form (widened by ``REL_DIRECTION_ROUNDING``).
 Every multiset i <= j <= k in index order is met once, from its pair (i, j): a vertex's
-queries look only at rows from its own down.  Only what a bound proves cannot beat L is
-skipped, so the search is exact on any hull; on round ones its work is close to linear in
-h (points spread over a sphere: about 150 units of 10 ns per vertex at n = 1e3, 1000 at
-n = 1e5).  It runs when its work, predicted from a sample of vertices (and first from the
-band areas alone), is small, and less than the pruned enumeration's for small hulls;
-past twice its limit it hands its best triple to the other searches.
+queries look only at rows from its own down, and, since a multiset that can reach L has its
+centroid within sqrt(R^2 - L^2 / 9) of o (P^2 <= 2 tr G = 3 sum |w|^2 - 9 |m|^2), only
+vertices not far below o start one, and only rows high enough to complete it are
+searched.  Only what a bound proves cannot beat L is skipped, so the search is exact on
+any hull; on round ones its work per vertex grows about like sqrt(h) (points spread over
+a sphere: about 60 units of 10 ns per vertex at n = 1e3, 380 at n = 1e5).  It runs when
+its work, predicted from a sample of vertices (and first from the band areas alone), is
+small, and less than the pruned enumeration's for small hulls; past twice its limit it
+hands its best triple to the other searches.
 
 The searches can be shared out to threads (the compiled loops release the GIL): the root
 boxes, the enumeration's rows past its first few or the band search's vertices are dealt
