@@ -103,6 +103,7 @@ search is complete only when every share is, so exactness does not depend on the
 count.
 """
 
+from collections import namedtuple
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 import math
@@ -148,9 +149,10 @@ _PRUNED_SERIAL_WORK = 6.0e4
 #: Hulls whose radii about their least-squares sphere centre are all at least this fraction of
 #: the largest may take the band search (see ``_prism_kernels``): it runs when its work
 #: predicted from ``_BAND_SAMPLES`` vertices is at most ``_BAND_WORK_PER_VERTEX`` units (of
-#: about 10 ns) per vertex, and stops after twice that.  Points on a sphere took about 150
-#: (n = 1e3) to 1000 (n = 1e5) units per vertex; as the radii spread, the bands widen and the
-#: work tends to the h^2 of plain pair enumeration, where the other searches do better.
+#: about 10 ns) per vertex, times max(1, sqrt(h / 1e4)) (:func:`_band_plan`).  Points on a
+#: sphere take about 60 (n = 1e3) to 380 (n = 1e5) units per vertex; as the radii spread,
+#: the bands widen and the work tends to the h^2 of plain pair enumeration, where the other
+#: searches do better.
 _BAND_ROUND, _BAND_SAMPLES, _BAND_WORK_PER_VERTEX = 0.9, 32, 2000.0
 #: Rows of the band search's direction index per square root of the hull size (rows cost
 #: about 15 units each per query, smaller rows save candidates: measured best near this).
@@ -549,17 +551,21 @@ def _band_centre(cols, sqn, round_radii, best):
     return centre, 0.5 * cols.shape[1] * float(area.sum())
 
 
+#: What :func:`_band_plan` learnt: the predicted work, the index and its order (None when
+#: the band search should not run), and the lower bound its sample raised, with the triple
+#: (columns of cols) that attains it, or None if it did not raise it.
+_BandPlan = namedtuple('_BandPlan', 'predicted index order best triple')
+
+
 def _band_plan(cols, round_hull, best, per_vertex, rival):
     """
-    Return (predicted work, index, order, best, triple) of the band search.
+    Return the band search's :data:`_BandPlan`, or None when its least work rules it out.
 
     It should run on a round hull (``round_hull`` from :func:`_band_centre`) only when its
     work is predicted to be at most ``per_vertex`` times h times max(1, sqrt(h / 1e4)) (its
     work per vertex grows like sqrt(h) on a sphere) and less than ``rival`` (another
-    search's): first from its least work, before the index is built (None then), then
-    from a sample of its vertices (predicted work inf then).  The sample's search may raise
-    the lower bound ``best``: ``triple`` (columns of cols) attains the returned one, or is
-    None.
+    search's): first from its least work, before the index is built, then from a sample of
+    its vertices, whose search may raise the lower bound ``best``.
     """
     h = cols.shape[1]
     centre, least = round_hull
@@ -572,8 +578,8 @@ def _band_plan(cols, round_hull, best, per_vertex, rival):
                                              REL_DIRECTION_ROUNDING, _BAND_SAMPLES, limit)
     triple = order[found] if found[0] >= 0 and raised > best else None
     if not predicted <= limit:
-        return math.inf, None, None, max(best, raised), triple
-    return predicted, index, order, max(best, raised), triple
+        return _BandPlan(predicted, None, None, max(best, raised), triple)
+    return _BandPlan(predicted, index, order, max(best, raised), triple)
 
 
 def _pruned_plan(cols, frames, values, triples, best):
@@ -603,7 +609,7 @@ def _band_run(plan, best, threads, budget):
     Returns (value, triple in the plan's columns or None, complete).
     """
     kern = _kernels()
-    index, order = plan[1], plan[2]
+    index, order = plan.index, plan.order
 
     def share(args):
         first, share_budget = args
@@ -673,14 +679,15 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
         pruned = None
         plan = _band_plan(cols, round_hull, best, band_per_vertex, rival)
         del round_hull
-        if plan is not None and plan[4] is not None:
-            best, best_t = plan[3], plan[4]
-        if plan is not None and plan[1] is None:
+        if plan is not None and plan.triple is not None:
+            best, best_t = plan.best, plan.triple
+        if plan is not None and plan.index is None:
             plan = None
         if plan is None and rival < math.inf:
             pruned = _pruned_plan(cols, frames, values, triples, best)
     if plan is not None:
-        budget = 2.0 * max(plan[0], band_per_vertex * h) if band_work is None else band_work
+        budget = (2.0 * max(plan.predicted, band_per_vertex * h) if band_work is None
+                  else band_work)
         value, found, complete = _band_run(plan, best, threads['band'], budget)
         if found is not None and value > best:
             best, best_t = value, found
