@@ -1531,20 +1531,15 @@ def band_work(cols, radii, rows, start, zlim, bins, best, best_t, slack, margin,
     runs = np.empty((4, 2), dtype=np.int64)
     runs3 = np.empty((4, 2), dtype=np.int64)
     count = min(samples, h)
-    acc = 0.0
-    for s in range(count):
-        i = int((s + 0.5) * h / count)
-        best, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, small_r, best,
-                               best_t, slack, margin, True, runs, runs3)
-        acc += w
-        if acc * h > 4.0 * limit * count:
-            break
-    acc = 0.0
-    for s in range(count):
-        i = int((s + 0.5) * h / count)
-        _, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, small_r, best,
-                            best_t, slack, margin, False, runs, runs3)
-        acc += w
-        if acc * h > limit * count:
-            return acc * h / (s + 1), best
-    return acc * h / count, best
+    acc, done = 0.0, 1
+    for scoring in (True, False):
+        acc = 0.0
+        for s in range(count):
+            i = int((s + 0.5) * h / count)
+            best, w = _band_vertex(cols, radii, rows, start, zlim, bins, i, big_r, small_r,
+                                   best, best_t, slack, margin, scoring, runs, runs3)
+            acc += w
+            done = s + 1
+            if acc * h > (4.0 if scoring else 1.0) * limit * count:
+                break
+    return acc * h / done, best
