@@ -799,9 +799,6 @@ def test_band_search_on_round_hulls(name):
     assert sol.outer_side == pytest.approx(expected, rel=REL_EXACT)
     _check_solution(pts, sol)
     if name in ('sphere', 'noisy'):
-        big = _cospherical(name)
-        big = np.vstack([big, _hull(np.random.default_rng(9).normal(size=(1500, 3))
-                                    * 0.01 + big.mean(axis=0))])
         rng = np.random.default_rng(4)
         many = rng.normal(size=(3000, 3))
         many /= np.linalg.norm(many, axis=1, keepdims=True)
