@@ -154,6 +154,9 @@ _PRUNED_SERIAL_WORK = 6.0e4
 #: the bands widen and the work tends to the h^2 of plain pair enumeration, where the other
 #: searches do better.
 _BAND_ROUND, _BAND_SAMPLES, _BAND_WORK_PER_VERTEX = 0.9, 32, 2000.0
+#: Farthest least-squares sphere centre, from the unit-radius points' own centre, for which
+#: the band search is tried.
+_BAND_MAX_CENTRE = 2.0
 #: Rows of the band search's direction index per square root of the hull size (rows cost
 #: about 15 units each per query, smaller rows save candidates: measured best near this).
 _BAND_ROWS_PER_ROOT = 0.26
@@ -525,17 +528,20 @@ def _band_index(cols, origin, rows_per_root=_BAND_ROWS_PER_ROOT):
     return (shifted, radii, row, start, zlim, bins), order
 
 
-def _band_centre(cols, sqn, round_radii, best):
+def _band_centre(cols, sqn, round_radii, best, max_centre=_BAND_MAX_CENTRE):
     """
     Return (centre, least work) of the band search on a round hull, else None.
 
     Round: its radii about its least-squares sphere centre are all at least ``round_radii``
-    of the largest.  The least work is the pairs the search must test from the lower bound
-    ``best``: the band of vertex i covers a fraction sin(120 deg) sin(beta_i) of the
-    directions, and about half of its pairs are searched from i.
+    of the largest, and that centre lies within ``max_centre`` of the origin (the points
+    have radius at most 1 about it; about a far centre every point set would look round,
+    and the shifted coordinates would lose precision).  The least work is the pairs the
+    search must test from the lower bound ``best``: the band of vertex i covers a fraction
+    sin(120 deg) sin(beta_i) of the directions, and about half of its pairs are searched
+    from i.
     """
     centre = _sphere_centre(cols, sqn)
-    if centre is None:
+    if centre is None or not np.linalg.norm(centre) <= max_centre:
         return None
     d = cols - centre[:, None]
     radii = np.sqrt(np.einsum('ij,ij->j', d, d))
@@ -629,7 +635,8 @@ def _band_run(plan, best, threads, budget):
 def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
            pruned_predicted=_PRUNED_PREDICTED, pruned_work=None, threads=None,
            pruned_serial=_PRUNED_SERIAL_WORK, band_round=_BAND_ROUND,
-           band_per_vertex=_BAND_WORK_PER_VERTEX, band_work=None, spare_bytes=math.inf):
+           band_per_vertex=_BAND_WORK_PER_VERTEX, band_work=None, band_centre=_BAND_MAX_CENTRE,
+           spare_bytes=math.inf):
     """
     Return (value, upper, triple, search) of max F for unit-radius points (h, 3).
 
@@ -642,12 +649,12 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
     and bound); else the branch and bound.  Both share their rows or root boxes out
     to ``threads`` threads (None: :func:`default_threads`), each with its share of the work;
     the pruned enumeration only past its first ``pruned_serial`` work.  Before those, round
-    hulls (radii about their sphere centre at least ``band_round`` of the largest) take the
-    band search when its predicted work is at most ``band_per_vertex`` per vertex (more
-    past 1e4 vertices, see :func:`_band_plan`), stopped after ``band_work`` (None: twice
-    the larger of the prediction and ``band_per_vertex`` h; its best triple then seeds the
-    rest).  Threads past the first are spent only while their work space fits in
-    ``spare_bytes`` (:func:`search_threads`).
+    hulls (radii about their sphere centre, within ``band_centre`` of the origin, at least
+    ``band_round`` of the largest) take the band search when its predicted work is at most
+    ``band_per_vertex`` per vertex (more past 1e4 vertices, see :func:`_band_plan`), stopped
+    after ``band_work`` (None: twice the larger of the prediction and ``band_per_vertex``
+    h; its best triple then seeds the rest).  Threads past the first are spent only while
+    their work space fits in ``spare_bytes`` (:func:`search_threads`).
     """
     kern = _kernels()
     h = len(pts)
@@ -670,7 +677,7 @@ def _solve(pts, enum_max=_ENUM_MAX, pruned_max=_PRUNED_MAX,
     best = float(values[r])
     best_t[:] = triples[r]
     pruned = _pruned_plan(cols, frames, values, triples, best) if h <= pruned_max else None
-    round_hull = _band_centre(cols, sqn, band_round, best)
+    round_hull = _band_centre(cols, sqn, band_round, best, band_centre)
     plan = None
     if round_hull is not None:
         # Small hulls may do better in the pruned enumeration: the predictions decide (its

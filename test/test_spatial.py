@@ -131,8 +131,9 @@ FORCE_PRUNED = {'pruned_max': 10 ** 6, 'pruned_predicted': math.inf, 'pruned_wor
                 'band_round': math.inf}
 #: The branch and bound alone (no pruned enumeration, no band search).
 FORCE_BOXES = {'pruned_max': 3, 'band_round': math.inf}
-#: The band search on any hull (its roundness test, work limit and rival lifted).
-FORCE_BAND = {'band_round': 0.0, 'band_per_vertex': math.inf, 'pruned_max': 0}
+#: The band search on any hull (its roundness and centre tests, work limit and rival lifted).
+FORCE_BAND = {'band_round': 0.0, 'band_per_vertex': math.inf, 'pruned_max': 0,
+              'band_centre': math.inf}
 
 
 @pytest.mark.parametrize('seed', range(0, 240, 2))
@@ -813,6 +814,25 @@ def test_band_search_on_round_hulls(name):
         scale = 2 / np.sqrt(3) * np.linalg.norm(
             many - 0.5 * (many.min(axis=0) + many.max(axis=0)), axis=1).max()
         assert got.outer_side == pytest.approx(value * scale, rel=REL_EXACT)
+
+
+@pytest.mark.parametrize('curvature_radius', [1e2, 1e4, 1e6])
+def test_band_search_needs_a_centre_near_the_points(curvature_radius):
+    # About a far centre every point set looks round (radii D +- 1 for points within 1):
+    # a shallow spherical cap must not take the band search, and stays exact.
+    rng = np.random.default_rng(12)
+    d = rng.normal(size=(300, 3)) * [1 / curvature_radius, 1 / curvature_radius, 0]
+    d[:, 2] = 1.0
+    pts = _hull(d / np.linalg.norm(d, axis=1, keepdims=True) * curvature_radius)
+    unit = _unit_local(pts)
+    cols = np.ascontiguousarray(unit.T)
+    sqn = np.einsum('ij,ij->j', cols, cols)
+    centre = spatial._sphere_centre(cols, sqn)
+    assert np.linalg.norm(centre) > spatial._BAND_MAX_CENTRE
+    assert spatial._band_centre(cols, sqn, 0.0, 1.0) is None
+    sol = spatial.max_circumscribing_prism(pts)
+    assert sol.search != 'band'
+    assert sol.outer_side == pytest.approx(spatial.prism_enumeration(pts)[0], rel=REL_EXACT)
 
 
 @pytest.mark.parametrize('seed', range(4))
