@@ -17,7 +17,13 @@
 from glob import glob
 import os
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
+
+try:
+    from Cython.Build import cythonize
+except ImportError as exc:          # a build without its declared build dependency
+    raise SystemExit('grasp_planner_ros: building it needs Cython >= 3 '
+                     '(pyproject.toml [build-system]; rosdep key cython3)') from exc
 
 package_name = 'grasp_planner_ros'
 
@@ -29,6 +35,24 @@ ROS_WHEELS = [
     'ros-jazzy-rmw-fastrtps-cpp',
 ]
 
+# The 3-D search's kernels, compiled when the package is built (never at run time).  One
+# .pyx per search; the closed forms they share are cimported from _closed_forms.pxd.
+KERNELS = ['_closed_forms', '_ascent', '_enumeration', '_pruned', '_boxes', '_band']
+# Portable flags only (no -march=native).  -fno-math-errno lets sqrt inline and vectorise;
+# -fno-trapping-math and -fno-signed-zeros let the selects of the branch-free loops
+# vectorise.  Neither reassociates, so results do not depend on the vector width.
+KERNEL_FLAGS = ['-O3', '-fno-math-errno', '-fno-trapping-math', '-fno-signed-zeros']
+
+
+def kernel_extensions():
+    """Return the Cython extensions of grasp_planner_ros.core.prism that exist."""
+    base = os.path.join(package_name, 'core', 'prism')
+    names = [n for n in KERNELS if os.path.exists(os.path.join(base, n + '.pyx'))]
+    exts = [Extension(f'{package_name}.core.prism.{n}', [os.path.join(base, n + '.pyx')],
+                      extra_compile_args=KERNEL_FLAGS) for n in names]
+    return cythonize(exts, compiler_directives={'language_level': 3}, quiet=True)
+
+
 setup(
     name=package_name,
     version='0.1.0',
@@ -39,12 +63,11 @@ setup(
         (os.path.join('share', package_name, 'config'), glob('config/*.yaml')),
         (os.path.join('share', package_name, 'launch'), glob('launch/*.launch.py')),
     ],
-    package_data={package_name: ['data/*.yaml']},
     install_requires=[
         'setuptools',
         'numpy>=1.24',
         'scipy>=1.10',
-        'numba>=0.59',
+        'numba>=0.59',     # until the Cython port of the kernels lands
         'trimesh>=4.0',
         'matplotlib>=3.6',
     ],
@@ -70,9 +93,12 @@ setup(
             'colcon-common-extensions',
             'ros-jazzy-ament-package',
             'rosbags>=0.10',
+            # colcon builds the package in this environment, so its build requirement too.
+            'cython>=3',
         ],
     },
-    zip_safe=True,
+    ext_modules=kernel_extensions(),
+    zip_safe=False,
     maintainer='grasp_planner_ros maintainers',
     maintainer_email='maintainers@grasp-planner.example.com',
     description='Provably optimum force-closure grasps (Mirtich and Canny) for ROS 2.',
@@ -80,7 +106,7 @@ setup(
     entry_points={
         'console_scripts': [
             'grasp-planner = grasp_planner_ros.cli:main',
-            'grasp_planner = grasp_planner_ros.node:main',
+            'grasp_planner = grasp_planner_ros.ros.node:main',
         ],
     },
 )

@@ -45,8 +45,9 @@ from bag_helpers import (bumpy_mesh, mesh_msg, MESH_TOPIC, polygon_msg,  # noqa:
                          POLYGON_TOPIC, random_polygon, Record, write_bag)
 from builtin_interfaces.msg import Time  # noqa: E402
 from geometry_msgs.msg import PolygonStamped  # noqa: E402
-from grasp_planner_ros import bagtools, plan_grasp  # noqa: E402
-from grasp_planner_ros.conversions import (arrays_from_mesh, plan_from_message,  # noqa: E402
+from grasp_planner_ros import plan_grasp
+from grasp_planner_ros.ros import bagtools  # noqa: E402
+from grasp_planner_ros.ros.conversions import (arrays_from_mesh, plan_from_message,  # noqa: E402
                                            points_from_polygon)
 import numpy as np  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402

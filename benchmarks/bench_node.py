@@ -38,9 +38,9 @@ if '--echo' not in sys.argv:    # the echo subprocess inherits the parent's doma
 from builtin_interfaces.msg import Time  # noqa: E402
 from geometry_msgs.msg import PolygonStamped, PoseArray  # noqa: E402
 from grasp_planner_ros import plan_grasp  # noqa: E402
-from grasp_planner_ros.conversions import (mesh_from_arrays, plan_from_message,  # noqa: E402
+from grasp_planner_ros.ros.conversions import (mesh_from_arrays, plan_from_message,  # noqa: E402
                                            PlannerConfig, polygon_from_points)
-from grasp_planner_ros.node import input_qos, output_qos  # noqa: E402
+from grasp_planner_ros.ros.node import input_qos, output_qos  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
@@ -250,7 +250,7 @@ def main(argv=None):
                        lambda sec: polygon_from_points(pts, Header(frame_id='bench',
                                                                    stamp=Time(sec=sec)))))
         if os.path.isfile(BUNNY):
-            from grasp_planner_ros.shapes import load_shape
+            from grasp_planner_ros.core.shapes import load_shape
             bunny = load_shape(BUNNY)
             mesh_msg = mesh_from_arrays(bunny.vertices, bunny.faces)
             shapes.append((f'bunny mesh ({len(bunny.vertices)} vertices)', 'mesh',

@@ -33,7 +33,7 @@ import trimesh
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from grasp_planner_ros import spatial  # noqa: E402, I100
+from grasp_planner_ros.core.prism import solver as spatial  # noqa: E402, I100
 
 try:
     from grasp_planner_ros import plan_grasp  # noqa: E402

@@ -16,7 +16,7 @@
 
 import os
 
-from grasp_planner_ros.conversions import (frame_from_pose, plan_from_message,
+from grasp_planner_ros.ros.conversions import (frame_from_pose, plan_from_message,
                                            PlannerConfig, polygon_from_points)
 import matplotlib
 matplotlib.use('Agg')

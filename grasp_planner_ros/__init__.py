@@ -15,14 +15,16 @@
 """
 Provably optimum force-closure grasps after Mirtich and Canny.
 
-The solver core (this package minus :mod:`grasp_planner_ros.node` and the bag tools) imports
-only numpy, scipy and trimesh.  The one public entry point is :func:`plan_grasp`.
+Two subpackages: :mod:`grasp_planner_ros.core`, the ROS-free solver (numpy, scipy, trimesh
+and compiled kernels), and :mod:`grasp_planner_ros.ros`, the rclpy node, message conversions,
+parameter schema and bag tools.  Importing this package loads no ROS module.  The one public
+entry point is :func:`plan_grasp`.
 """
 
-from .errors import (DegenerateShapeError, GraspPlanningError, InvalidParameterError,
-                     InvalidShapeError, ShapeLoadError)
-from .planner import plan_grasp
-from .result import GraspResult
+from .core.errors import (DegenerateShapeError, GraspPlanningError, InvalidParameterError,
+                          InvalidShapeError, ShapeLoadError)
+from .core.planner import plan_grasp
+from .core.result import GraspResult
 
 __all__ = [
     'plan_grasp',

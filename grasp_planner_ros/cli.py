@@ -22,8 +22,8 @@ import argparse
 import json
 import sys
 
-from .errors import GraspPlanningError
-from .shapes import BUILTINS_2D, BUILTINS_3D
+from .core.errors import GraspPlanningError
+from .core.shapes import BUILTINS_2D, BUILTINS_3D
 
 __all__ = ['main', 'build_parser', 'format_text']
 
@@ -64,7 +64,7 @@ def build_parser():
                            'cones, chord or triangle, and center of grip')
     plan.set_defaults(func=_cmd_plan)
     try:
-        from . import bagtools
+        from .ros import bagtools
     except ImportError:   # rosbags or rclpy missing: the bag commands are an install extra
         bagtools = None
     if bagtools is not None:
@@ -110,8 +110,8 @@ def format_text(result):
 
 
 def _cmd_plan(args):
-    from .planner import plan_grasp
-    from .shapes import load_shape
+    from .core.planner import plan_grasp
+    from .core.shapes import load_shape
     shape = load_shape(args.input)
     result = plan_grasp(shape, fingers=args.fingers, friction=args.friction, norm=args.norm)
     if args.plot:

@@ -15,7 +15,7 @@
 
 """Session set-up shared by every test module."""
 
-from grasp_planner_ros import spatial
+from grasp_planner_ros.core.prism import solver as spatial
 
 
 def pytest_sessionstart(session):

@@ -29,7 +29,7 @@ import time
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PolygonStamped, PoseArray
-from grasp_planner_ros.node import input_qos, OUTPUT_QOS
+from grasp_planner_ros.ros.node import input_qos, OUTPUT_QOS
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy

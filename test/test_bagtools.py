@@ -32,9 +32,10 @@ from bag_helpers import (LATCHED_QOS, MESH_TOPIC, mixed_records, POLYGON_TOPIC, 
                          Record, write_bag)
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PolygonStamped, PoseArray
-from grasp_planner_ros import bagtools, plan_grasp
+from grasp_planner_ros import plan_grasp
+from grasp_planner_ros.ros import bagtools
 from grasp_planner_ros.cli import main as cli_main
-from grasp_planner_ros.conversions import (arrays_from_mesh, plan_from_message, PlannerConfig,
+from grasp_planner_ros.ros.conversions import (arrays_from_mesh, plan_from_message, PlannerConfig,
                                            points_from_polygon)
 import numpy as np
 from proc_helpers import interrupt
@@ -446,7 +447,7 @@ def test_replay_into_live_node_matches_offline(tmp_path, listener):
                       if r.topic == MESH_TOPIC + '/grasp_contacts']
 
     live = listener.subscribe(PoseArray, '/grasp_contacts', LATCHED)
-    node = subprocess.Popen([sys.executable, '-m', 'grasp_planner_ros.node'], cwd=REPO,
+    node = subprocess.Popen([sys.executable, '-m', 'grasp_planner_ros.ros.node'], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     replay = None
     try:

@@ -20,7 +20,7 @@ import os
 
 from geometry_msgs.msg import PolygonStamped, PoseArray
 from grasp_planner_ros import plan_grasp
-from grasp_planner_ros.conversions import (arrays_from_mesh, config_from_parameters,
+from grasp_planner_ros.ros.conversions import (arrays_from_mesh, config_from_parameters,
                                            finger_frame, frame_from_pose, grasp_from_poses,
                                            matrix_from_quaternion, mesh_from_arrays,
                                            parameters_from_config, plan_from_message,
@@ -28,7 +28,7 @@ from grasp_planner_ros.conversions import (arrays_from_mesh, config_from_paramet
                                            points_from_polygon, polygon_from_points,
                                            pose_from_frame, quaternion_from_matrix,
                                            read_parameter_file)
-from grasp_planner_ros.errors import (DegenerateShapeError, GraspPlanningError,
+from grasp_planner_ros.core.errors import (DegenerateShapeError, GraspPlanningError,
                                       InvalidParameterError, InvalidShapeError)
 import numpy as np
 import pytest

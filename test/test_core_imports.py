@@ -20,9 +20,9 @@ import sys
 
 import pytest
 
-CORE_MODULES = ['grasp_planner_ros', 'grasp_planner_ros.planner', 'grasp_planner_ros.planar',
-                'grasp_planner_ros.quality', 'grasp_planner_ros.spatial',
-                'grasp_planner_ros.shapes', 'grasp_planner_ros.cli']
+CORE_MODULES = ['grasp_planner_ros', 'grasp_planner_ros.core.planner', 'grasp_planner_ros.core.planar',
+                'grasp_planner_ros.core.quality', 'grasp_planner_ros.core.prism',
+                'grasp_planner_ros.core.shapes', 'grasp_planner_ros.cli']
 
 PROBE = """
 import json, sys
@@ -33,7 +33,7 @@ plan_grasp(np.array([[0., 0.], [1., 0.], [0., 1.]]))
 ros = sorted(m for m in sys.modules
              if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'rpyutils')
              or m.split('.')[0].endswith('_msgs') or m.split('.')[0].endswith('_srvs')
-             or m.startswith('grasp_planner_ros.node') or m.startswith('grasp_planner_ros.conv'))
+             or m.startswith('grasp_planner_ros.ros.node') or m.startswith('grasp_planner_ros.conv'))
 print(json.dumps(ros))
 """
 

@@ -14,7 +14,7 @@
 
 """The Akl-Toussaint pre-filter keeps every hull vertex and drops blobs' interiors."""
 
-from grasp_planner_ros import hull
+from grasp_planner_ros.core import hull
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull

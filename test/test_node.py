@@ -20,10 +20,11 @@ import os
 import subprocess
 import threading
 
-from grasp_planner_ros import conversions, node as node_module, plan_grasp
-from grasp_planner_ros.conversions import (grasp_from_poses, mesh_from_arrays, PlannerConfig,
+from grasp_planner_ros import plan_grasp
+from grasp_planner_ros.ros import conversions, node as node_module
+from grasp_planner_ros.ros.conversions import (grasp_from_poses, mesh_from_arrays, PlannerConfig,
                                            polygon_from_points)
-from grasp_planner_ros.node import GraspPlannerNode
+from grasp_planner_ros.ros.node import GraspPlannerNode
 import numpy as np
 from proc_helpers import interrupt
 import pytest

@@ -21,8 +21,9 @@ import subprocess
 import sys
 
 from grasp_planner_ros import (DegenerateShapeError, InvalidParameterError, InvalidShapeError,
-                               plan_grasp, ShapeLoadError, spatial)
-from grasp_planner_ros.shapes import load_shape
+                               plan_grasp, ShapeLoadError)
+from grasp_planner_ros.core.prism import solver as spatial
+from grasp_planner_ros.core.shapes import load_shape
 import numpy as np
 from oracles import triangle_oracle
 import pytest

@@ -15,8 +15,8 @@
 """The planar core against brute-force oracles, known answers and invariances."""
 
 from grasp_planner_ros import DegenerateShapeError, plan_grasp
-from grasp_planner_ros import planar
-from grasp_planner_ros.tolerances import REL_EXACT
+from grasp_planner_ros.core import planar
+from grasp_planner_ros.core.tolerances import REL_EXACT
 import numpy as np
 from oracles import chord_oracle, random_convex, random_star, triangle_oracle
 import pytest

@@ -106,7 +106,7 @@ def test_collinear_points_far_from_the_origin_raise(offset):
 def test_huge_finite_coordinates_are_not_mistaken_for_infinite():
     # Their sum overflows, which must not be read as a non-finite input (nor warn), while the
     # row of a real infinity is still named.
-    from grasp_planner_ros.validation import as_point_array
+    from grasp_planner_ros.core.validation import as_point_array
     huge = np.array([[1e308, 1e308], [1e308, -1e308], [-1e308, 1e308], [1.7e308, 1e308]])
     with warnings.catch_warnings():
         warnings.simplefilter('error')

@@ -25,8 +25,8 @@ import dataclasses
 import math
 import time
 
-from grasp_planner_ros.errors import InvalidParameterError, InvalidShapeError
-from grasp_planner_ros.quality import evaluate_grasp, GraspEvaluation, q1_category_guaranteed
+from grasp_planner_ros.core.errors import InvalidParameterError, InvalidShapeError
+from grasp_planner_ros.core.quality import evaluate_grasp, GraspEvaluation, q1_category_guaranteed
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

@@ -21,10 +21,10 @@ import os
 from pathlib import Path
 import tracemalloc
 
-from grasp_planner_ros import spatial
-from grasp_planner_ros.errors import (
+from grasp_planner_ros.core.prism import solver as spatial
+from grasp_planner_ros.core.errors import (
     DegenerateShapeError, InvalidParameterError, InvalidShapeError)
-from grasp_planner_ros.tolerances import REL_BOUND_ROUNDING, REL_EXACT
+from grasp_planner_ros.core.tolerances import REL_BOUND_ROUNDING, REL_EXACT
 import numpy as np
 import pytest
 from scipy.optimize import minimize

@@ -48,7 +48,7 @@ import threading
 import time
 from typing import Dict, Optional, Sequence
 
-from .errors import GraspPlanningError, ShapeLoadError
+from ..core.errors import GraspPlanningError, ShapeLoadError
 
 __all__ = [
     'BagError',
@@ -627,7 +627,7 @@ def replay_bag(bag, rate=1.0, clock=False, topics=None, loop=False,
         Rate not a positive finite number.
 
     """
-    from .errors import InvalidParameterError
+    from ..core.errors import InvalidParameterError
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (
             math.isfinite(rate) and rate > 0):
         raise InvalidParameterError(f'rate must be a positive number, got {rate!r}')

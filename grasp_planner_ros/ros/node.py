@@ -49,8 +49,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from .conversions import (config_from_parameters, find_default_config, parameters_from_config,
                           plan_from_message, plan_from_shape, PlannerConfig,
                           read_parameter_file)
-from .errors import GraspPlanningError
-from .spatial import warm_up
+from ..core.errors import GraspPlanningError
+from ..core.prism import warm_up
 
 __all__ = ['GraspPlannerNode', 'OUTPUT_QOS', 'input_qos', 'output_qos', 'main', 'NODE_NAME']
 

@@ -41,11 +41,11 @@ from shape_msgs.msg import Mesh, MeshTriangle
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
-from .planner import plan_grasp
-from .result import frozen_array, GraspResult
-from .tolerances import ANGLE_TOL, REL_FLOAT32, REL_PLANARITY
-from .validation import as_point_array, check_fingers, check_friction, check_norm
+from ..core.errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
+from ..core.planner import plan_grasp
+from ..core.result import frozen_array, GraspResult
+from ..core.tolerances import ANGLE_TOL, REL_FLOAT32, REL_PLANARITY
+from ..core.validation import as_point_array, check_fingers, check_friction, check_norm
 
 __all__ = [
     'PACKAGE_NAME',

@@ -215,7 +215,7 @@ def _plan_spatial(local, centre, fingers, mu, norm, start):
     if fingers == 2:
         raise InvalidParameterError(
             'two-finger grasps are planar: a solid needs fingers=3 (section 5)')
-    from .spatial import max_circumscribing_prism
+    from .prism import max_circumscribing_prism
     # Each search thread past the first brings its own work space: spent only while it is
     # within the input's size, so that a plan's peak memory stays a small multiple of its
     # input (points all on their hull, like samples of a sphere, search the boxes in one).

@@ -113,9 +113,9 @@ import threading
 
 import numpy as np
 
-from .errors import DegenerateShapeError, InvalidParameterError
-from .tolerances import REL_BOUND_ROUNDING, REL_DEGENERATE, REL_DIRECTION_ROUNDING
-from .validation import as_point_array
+from ..errors import DegenerateShapeError, InvalidParameterError
+from ..tolerances import REL_BOUND_ROUNDING, REL_DEGENERATE, REL_DIRECTION_ROUNDING
+from ..validation import as_point_array
 
 __all__ = ['MAX_THREADS', 'PrismSolution', 'THREADS_ENV', 'default_threads',
            'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value', 'search_threads',

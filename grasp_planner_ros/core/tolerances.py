@@ -84,3 +84,10 @@ __all__ += ['REL_DIRECTION_ROUNDING']
 OFFSET_ROUNDING_ULPS = 64.0
 
 __all__ += ['OFFSET_ROUNDING_ULPS']
+
+#: A 3 x 2 matrix whose second singular direction, after Gram-Schmidt, is below this
+#: fraction of the first is treated as rank 1 when its Procrustes frame is completed (any
+#: unit normal then attains the same value).
+REL_RANK = 1e-14
+
+__all__ += ['REL_RANK']

@@ -1,0 +1,28 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The exact maximum circumscribing equilateral prism (paper section 5.2): one module a search.
+
+:mod:`.solver` normalises the points and runs the searches that :mod:`.choice` picks;
+:mod:`.closed_forms` holds the closed forms they share (compiled once, in ``_closed_forms``).
+"""
+
+from .solver import (MAX_THREADS, PrismSolution, THREADS_ENV, default_threads,
+                     max_circumscribing_prism, prism_enumeration, procrustes_value,
+                     search_threads, thread_bytes, warm_up)
+
+__all__ = ['MAX_THREADS', 'PrismSolution', 'THREADS_ENV', 'default_threads',
+           'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value', 'search_threads',
+           'thread_bytes', 'warm_up']
