@@ -12,6 +12,12 @@
   <maintainer email="maintainers@grasp-planner.example.com">grasp_planner_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- The 3-D kernels are Cython extensions compiled by setup.py (pyproject.toml names the
+       same build requirements for pip). -->
+  <buildtool_depend>python3-setuptools</buildtool_depend>
+  <build_depend>cython3</build_depend>
+  <build_depend>python3-wheel</build_depend>
+
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -28,7 +34,6 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-trimesh-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>

@@ -45,11 +45,10 @@ KERNEL_FLAGS = ['-O3', '-fno-math-errno', '-fno-trapping-math', '-fno-signed-zer
 
 
 def kernel_extensions():
-    """Return the Cython extensions of grasp_planner_ros.core.prism that exist."""
+    """Return the Cython extensions of grasp_planner_ros.core.prism, one per kernel."""
     base = os.path.join(package_name, 'core', 'prism')
-    names = [n for n in KERNELS if os.path.exists(os.path.join(base, n + '.pyx'))]
     exts = [Extension(f'{package_name}.core.prism.{n}', [os.path.join(base, n + '.pyx')],
-                      extra_compile_args=KERNEL_FLAGS) for n in names]
+                      extra_compile_args=KERNEL_FLAGS) for n in KERNELS]
     return cythonize(exts, compiler_directives={'language_level': 3}, quiet=True)
 
 
@@ -67,7 +66,6 @@ setup(
         'setuptools',
         'numpy>=1.24',
         'scipy>=1.10',
-        'numba>=0.59',     # until the Cython port of the kernels lands
         'trimesh>=4.0',
         'matplotlib>=3.6',
     ],

@@ -45,10 +45,13 @@ from bag_helpers import (bumpy_mesh, mesh_msg, MESH_TOPIC, polygon_msg,  # noqa:
                          POLYGON_TOPIC, random_polygon, Record, write_bag)
 from builtin_interfaces.msg import Time  # noqa: E402
 from geometry_msgs.msg import PolygonStamped  # noqa: E402
-from grasp_planner_ros import plan_grasp
-from grasp_planner_ros.ros import bagtools  # noqa: E402
+from grasp_planner_ros import plan_grasp  # noqa: E402
+from grasp_planner_ros.ros.bag import BAG_VERSION, plan_bag  # noqa: E402
+from grasp_planner_ros.ros.bagio import (MARKERS_TYPE, MESH_TYPE, POLYGON_TYPE,  # noqa: E402
+                                         POSES_TYPE, STORAGES)
 from grasp_planner_ros.ros.conversions import (arrays_from_mesh, plan_from_message,  # noqa: E402
-                                           points_from_polygon)
+                                               points_from_polygon)
+from grasp_planner_ros.ros.params import default_config  # noqa: E402
 import numpy as np  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
@@ -67,7 +70,7 @@ CLOCK = time.process_time
 
 def polygon_set(rng, count, vertices=200):
     """Return bag records of *count* random polygons of *vertices* points."""
-    return [Record(POLYGON_TOPIC, bagtools.POLYGON_TYPE, START_NS + i * STEP_NS,
+    return [Record(POLYGON_TOPIC, POLYGON_TYPE, START_NS + i * STEP_NS,
                    serialize_message(polygon_msg(random_polygon(rng, vertices),
                                                  stamp_ns=START_NS + i * STEP_NS)))
             for i in range(count)]
@@ -87,7 +90,7 @@ def mesh_set(rng, count, source):
             tris = faces
         else:
             verts, tris = bumpy_mesh(rng)
-        records.append(Record(MESH_TOPIC, bagtools.MESH_TYPE, START_NS + i * STEP_NS,
+        records.append(Record(MESH_TOPIC, MESH_TYPE, START_NS + i * STEP_NS,
                               serialize_message(mesh_msg(verts, tris))))
     return records
 
@@ -96,7 +99,7 @@ def time_core(records, cfg):
     """Seconds for plan_grasp on the arrays of every record (conversion excluded)."""
     shapes = []
     for rec in records:
-        if rec.msgtype == bagtools.MESH_TYPE:
+        if rec.msgtype == MESH_TYPE:
             vertices, triangles = arrays_from_mesh(deserialize_message(rec.data, Mesh))
             shapes.append(vertices[np.unique(triangles)])
         else:
@@ -119,7 +122,7 @@ def time_node_code(records, cfg):
     plan = pipeline = 0.0
     for rec in records:
         t0 = CLOCK()
-        if rec.msgtype == bagtools.MESH_TYPE:
+        if rec.msgtype == MESH_TYPE:
             msg = deserialize_message(rec.data, Mesh)
             header = Header(frame_id=cfg.mesh_frame_id,
                             stamp=Time(sec=rec.stamp // 10**9, nanosec=rec.stamp % 10**9))
@@ -141,7 +144,7 @@ def time_bag(bag, workdir, cfg):
     out = os.path.join(workdir, 'out')
     shutil.rmtree(out, ignore_errors=True)
     start = CLOCK()
-    summary = bagtools.plan_bag(bag, out, config=cfg, warn=lambda text: None)
+    summary = plan_bag(bag, out, config=cfg, warn=lambda text: None)
     elapsed = CLOCK() - start
     shutil.rmtree(out)
     return elapsed, summary
@@ -151,7 +154,7 @@ def bag_outputs(records, cfg):
     """Return the serialised (PoseArray, MarkerArray) of every record, planned once."""
     outputs = []
     for rec in records:
-        cls = Mesh if rec.msgtype == bagtools.MESH_TYPE else PolygonStamped
+        cls = Mesh if rec.msgtype == MESH_TYPE else PolygonStamped
         header = None
         if cls is Mesh:
             header = Header(frame_id=cfg.mesh_frame_id,
@@ -175,13 +178,13 @@ def time_bag_io(bag, workdir, storage, outputs):
     shutil.rmtree(final, ignore_errors=True)
     start = CLOCK()
     store = get_typestore(Stores.ROS2_JAZZY)
-    with Reader(bag) as reader, Writer(out, version=bagtools.BAG_VERSION,
+    with Reader(bag) as reader, Writer(out, version=BAG_VERSION,
                                        storage_plugin=StoragePlugin[storage.upper()]) as writer:
         copies = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
                                               rihs01=c.digest)
                   for c in reader.connections}
-        poses = writer.add_connection('/p', bagtools.POSES_TYPE, typestore=store)
-        markers = writer.add_connection('/m', bagtools.MARKERS_TYPE, typestore=store)
+        poses = writer.add_connection('/p', POSES_TYPE, typestore=store)
+        markers = writer.add_connection('/m', MARKERS_TYPE, typestore=store)
         for (conn, stamp, data), (pose_data, marker_data) in zip(reader.messages(), outputs):
             writer.write(copies[conn.id], stamp, data)
             writer.write(poses, stamp, pose_data)
@@ -195,7 +198,7 @@ def time_bag_io(bag, workdir, storage, outputs):
 def run_set(name, records, repeats, workdir, cfg):
     """Measure one message set; return a list of result rows."""
     bags = {}
-    for storage in bagtools.STORAGES:
+    for storage in STORAGES:
         bags[storage] = os.path.join(workdir, f'{name}-{storage}')
         write_bag(bags[storage], storage, records)
     best = {'core': np.inf, 'node': np.inf, 'pipeline': np.inf, **{s: np.inf for s in bags}}
@@ -280,7 +283,7 @@ def main(argv=None):
     if args.repeats is None:
         args.repeats = 1 if args.quick else 3
     rng = np.random.default_rng(2026)
-    cfg = bagtools.default_config()
+    cfg = default_config()
     n_poly, n_mesh = (50, 2) if args.quick else (300, 8)
     sets = [('200-vertex polygons', polygon_set(rng, n_poly))]
     if os.path.isfile(ROCKER):

@@ -39,8 +39,9 @@ from builtin_interfaces.msg import Time  # noqa: E402
 from geometry_msgs.msg import PolygonStamped, PoseArray  # noqa: E402
 from grasp_planner_ros import plan_grasp  # noqa: E402
 from grasp_planner_ros.ros.conversions import (mesh_from_arrays, plan_from_message,  # noqa: E402
-                                           PlannerConfig, polygon_from_points)
+                                               polygon_from_points)
 from grasp_planner_ros.ros.node import input_qos, output_qos  # noqa: E402
+from grasp_planner_ros.ros.params import PlannerConfig  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
@@ -50,9 +51,10 @@ from std_msgs.msg import Header  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BUNNY = os.path.join(HERE, '..', '..', 'shared', 'meshes', 'stanford-bunny.obj')
-#: Longest wait for one reply, and for the subprocesses to come up.
+#: Longest wait for one reply, and for the subprocesses to come up (generous: a fresh
+#: process pays the numpy, scipy and rclpy imports, more on a loaded or slow machine).
 TIMEOUT = 30.0
-STARTUP_TIMEOUT = 60.0
+STARTUP_TIMEOUT = 180.0
 #: Output history of the node and of our subscription in this benchmark (messages).
 STREAM_DEPTH = 1000
 

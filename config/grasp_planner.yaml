@@ -2,6 +2,9 @@
 # Load with: ros2 run grasp_planner_ros grasp_planner --ros-args --params-file <this file>
 # The node also reads this file by itself at start-up when it is installed (share/) or in a
 # source checkout; command-line --params-file and -p values still win.
+# Every value here must equal the built-in default of grasp_planner_ros/ros/params.py, the
+# one place the parameters, their types and ranges are declared (test/test_params.py).
+# Doubles are written with a decimal point: rclpy refuses an integer for a double.
 # '/**' matches the node under any name or namespace.
 /**:
   ros__parameters:
@@ -15,15 +18,16 @@
     mesh_frame_id: base_link
     # Mesh file or builtin:NAME planned by the ~/plan service when set; '' = none.
     mesh_file: ''
-    # Inputs with more vertices than this are rejected with a warning.
+    # Inputs with more vertices than this are rejected with a warning (3 to 100000000).
     max_vertices: 200000
-    # Out-of-plane distance allowed for polygon points, relative to the polygon radius.
+    # Out-of-plane distance allowed for polygon points, relative to the polygon radius
+    # (dimensionless, 0 to 0.5).
     planarity_tolerance: 1.0e-06
     # Publish RViz markers on grasp_markers.
     publish_markers: true
-    # Marker size in metres; 0.0 sizes the markers from the grasp.
+    # Marker size in metres (0 to 1000); 0.0 sizes the markers from the grasp.
     marker_scale: 0.0
-    # Depth of the keep-last input subscriptions (read-only at run time).
+    # Depth of the keep-last input subscriptions (1 to 1000; read-only at run time).
     input_queue_depth: 10
-    # Depth of the latched outputs (read-only): 1 latches the latest grasp only.
+    # Depth of the latched outputs (1 to 1000; read-only): 1 latches the latest grasp only.
     output_queue_depth: 1

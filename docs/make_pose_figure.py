@@ -17,7 +17,8 @@
 import os
 
 from grasp_planner_ros.ros.conversions import (frame_from_pose, plan_from_message,
-                                           PlannerConfig, polygon_from_points)
+                                               polygon_from_points)
+from grasp_planner_ros.ros.params import PlannerConfig
 import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402

@@ -13,21 +13,40 @@
 # limitations under the License.
 
 """
-Command line: ``grasp-planner plan INPUT ...`` (and the bag tools when installed).
+Command line: ``grasp-planner plan INPUT ...``, ``grasp-planner bag ...``, ``... replay ...``.
 
-Exit status: 0 on success, 2 on bad input or usage (one line on stderr, no traceback).
+``plan`` runs on the core alone.  ``bag`` and ``replay`` live on the ROS side
+(:mod:`grasp_planner_ros.ros.bag`, :mod:`grasp_planner_ros.ros.replay`): they are imported
+only when one of them runs, so ``grasp-planner plan`` loads no rclpy and works without ROS.
+
+Exit status: 0 on success, 2 on bad input or usage (one line on stderr, no traceback), 130
+when interrupted.
 """
 
 import argparse
+import importlib
 import json
 import sys
 
 from .core.errors import GraspPlanningError
 from .core.shapes import BUILTINS_2D, BUILTINS_3D
+from .core.validation import FINGER_COUNTS, NORMS
 
-__all__ = ['main', 'build_parser', 'format_text']
+__all__ = ['main', 'build_parser', 'format_text', 'ROS_COMMANDS']
 
 PROG = 'grasp-planner'
+
+#: Commands of the ROS side: name -> (module run as ``module.main(argv, prog)``, summary).
+ROS_COMMANDS = {
+    'bag': ('grasp_planner_ros.ros.bag',
+            'plan every mesh and polygon of a rosbag2 bag offline (ROS extras)'),
+    'replay': ('grasp_planner_ros.ros.replay',
+               "publish a bag's messages on their topics, like ros2 bag play (ROS extras)"),
+}
+
+#: Exit status for bad input or usage, and for an interrupted run.
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
 
 
 def _builtin_help():
@@ -63,23 +82,27 @@ def build_parser():
                       help='also write a picture of the shape, hull, contacts, friction '
                            'cones, chord or triangle, and center of grip')
     plan.set_defaults(func=_cmd_plan)
-    try:
-        from .ros import bagtools
-    except ImportError:   # rosbags or rclpy missing: the bag commands are an install extra
-        bagtools = None
-    if bagtools is not None:
-        bagtools.register_subcommands(subparsers)
+    for name, (_, summary) in ROS_COMMANDS.items():
+        # Listed here for --help; main() hands their arguments to the ROS side unparsed.
+        ros = subparsers.add_parser(name, help=summary, add_help=False)
+        ros.add_argument('args', nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+        ros.set_defaults(func=lambda args, name=name: _run_ros_command(name, args.args))
     return parser
 
 
 def add_planning_options(parser):
-    """Add --fingers, --friction and --norm to *parser* (shared with the bag tools)."""
-    parser.add_argument('--fingers', type=int, choices=(2, 3), default=3,
+    """
+    Add --fingers, --friction and --norm to *parser*, with :func:`plan_grasp`'s defaults.
+
+    ``plan`` validates them with the core's own checks (through ``plan_grasp``); the bag
+    tool's options come from the node's parameter schema instead.
+    """
+    parser.add_argument('--fingers', type=int, choices=FINGER_COUNTS, default=3,
                         help='number of fingers: 2 (maximum chord, planar shapes only) or 3 '
                              '(equilateral triangle or prism); default 3')
     parser.add_argument('--friction', type=float, default=0.5, metavar='MU',
                         help='Coulomb friction coefficient mu >= 0; default 0.5')
-    parser.add_argument('--norm', choices=('l1', 'linf'), default='l1',
+    parser.add_argument('--norm', choices=NORMS, default='l1',
                         help='finger-force norm for Q1 and Q2: l1 (sum of normal forces, '
                              'default) or linf (largest normal force)')
 
@@ -115,7 +138,7 @@ def _cmd_plan(args):
     shape = load_shape(args.input)
     result = plan_grasp(shape, fingers=args.fingers, friction=args.friction, norm=args.norm)
     if args.plot:
-        from .plotting import plot_grasp
+        from .core.plotting import plot_grasp   # matplotlib only when a picture is wanted
         plot_grasp(shape, result, args.plot)
     if args.format == 'json':
         print(json.dumps(result.to_dict()))
@@ -124,22 +147,38 @@ def _cmd_plan(args):
     return 0
 
 
+def _run_ros_command(name, argv):
+    """Import the ROS side's module of command *name* and run it on *argv*."""
+    module_name = ROS_COMMANDS[name][0]
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:   # the ROS wheels or rosbags are not installed
+        print(f'{PROG}: error: {name} needs the ROS side, which cannot be imported '
+              f"({exc}); install the package's [ros] and [bag] extras", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return module.main(argv, prog=f'{PROG} {name}')
+
+
 def main(argv=None):
     """Run the command line; return the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ROS_COMMANDS:
+        # Dispatched before parsing, so that the ROS side's parser sees every argument
+        # (--help included) and nothing of it is imported for the other commands.
+        return _run_ros_command(argv[0], argv[1:])
+    args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except GraspPlanningError as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except OSError as exc:
         print(f'{PROG}: error: {exc.strerror or exc}: {exc.filename or ""}'.rstrip(': '),
               file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f'{PROG}: interrupted', file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == '__main__':

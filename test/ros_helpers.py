@@ -45,12 +45,19 @@ from visualization_msgs.msg import MarkerArray
 os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 90 + 10)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
-#: Longest wait for any condition: discovery sometimes takes seconds on a busy machine.
+#: Longest wait for any in-process condition: discovery sometimes takes seconds on a busy
+#: machine.
 TIMEOUT = 20.0
-#: Longest wait for a subprocess to start answering (Python, rclpy and numpy imports).
-STARTUP_TIMEOUT = 40.0
-#: Longest wait for a subprocess to exit after SIGINT.
-EXIT_TIMEOUT = 20.0
+#: Longest wait for a node subprocess to start answering.  Generous on purpose, because the
+#: tests must not depend on a fast machine: a fresh process pays the Python, numpy, scipy,
+#: trimesh and rclpy imports (seconds on a loaded two-core machine, more on a slow robot
+#: computer), and until the 3-D kernels are compiled at build time a fresh install location
+#: also compiles them (a minute here).  The wait ends as soon as the node answers, and a
+#: failing one costs only time.
+STARTUP_TIMEOUT = 180.0
+#: Longest wait for a subprocess to exit after SIGINT: the node lets its worker finish the
+#: plan under way (at most 5 s), then shuts rclpy down, on a possibly loaded machine.
+EXIT_TIMEOUT = 60.0
 
 _names = itertools.count()
 
@@ -133,6 +140,18 @@ class Probe(Node):
         self.get_client = self.create_client(GetParameters,
                                              f'{self.planner}/get_parameters')
 
+    def collect(self, msg_type, topic, qos):
+        """Subscribe *topic* and return the list its messages are appended to (under cond)."""
+        received = []
+
+        def on_message(msg):
+            with self.cond:
+                received.append(msg)
+                self.cond.notify_all()
+
+        self.create_subscription(msg_type, topic, on_message, qos)
+        return received
+
     def _on_poses(self, msg):
         with self.cond:
             self.poses.append(msg)
@@ -144,7 +163,12 @@ class Probe(Node):
             self.cond.notify_all()
 
     def wait_for(self, predicate, timeout=TIMEOUT):
-        """Wait until ``predicate()`` (called under the lock) is true; return it."""
+        """
+        Wait until ``predicate()`` (called under the lock) is true; return it.
+
+        The predicate must not block (no service calls): the subscription callbacks need
+        the lock, and an executor whose threads all wait for it cannot deliver a response.
+        """
         deadline = time.monotonic() + timeout
         with self.cond:
             while not predicate():

@@ -33,10 +33,13 @@ from bag_helpers import (LATCHED_QOS, MESH_TOPIC, mixed_records, POLYGON_TOPIC, 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PolygonStamped, PoseArray
 from grasp_planner_ros import plan_grasp
-from grasp_planner_ros.ros import bagtools
 from grasp_planner_ros.cli import main as cli_main
-from grasp_planner_ros.ros.conversions import (arrays_from_mesh, plan_from_message, PlannerConfig,
-                                           points_from_polygon)
+from grasp_planner_ros.ros.bag import plan_bag
+from grasp_planner_ros.ros.bagio import MARKERS_TYPE, MESH_TYPE, POLYGON_TYPE, POSES_TYPE
+from grasp_planner_ros.ros.conversions import (arrays_from_mesh, plan_from_message,
+                                               points_from_polygon)
+from grasp_planner_ros.ros.params import default_config, PlannerConfig
+from grasp_planner_ros.ros.replay import _replay_qos
 import numpy as np
 from proc_helpers import interrupt
 import pytest
@@ -51,9 +54,17 @@ from visualization_msgs.msg import MarkerArray
 
 REPO = Path(__file__).resolve().parents[1]
 DOMAIN_ID = os.getpid() % 90 + 110
-#: Waits on DDS conditions (discovery, delivery) and on subprocesses.
+#: Waits on DDS conditions between live processes (discovery, delivery).
 DDS_TIMEOUT_S = 30.0
-PROCESS_TIMEOUT_S = 60.0
+#: Longest run of one CLI subprocess, and longest wait for one to exit or reach a state.
+#: Generous on purpose: a subprocess pays Python, numpy, scipy, trimesh, rclpy and rosbags
+#: imports (several seconds on a loaded two-core machine, more on a slow robot computer),
+#: and a failing wait costs only time, never a false pass.
+PROCESS_TIMEOUT_S = 120.0
+#: Longest wait for a node subprocess to come up and to publish its first 3-D plans: on top
+#: of the imports, the first solid plan in a fresh install location may still compile the
+#: 3-D kernels (numba, until the ahead-of-time build lands), which took a minute here.
+NODE_TIMEOUT_S = 240.0
 STORAGES = ('mcap', 'sqlite3')
 NOTES = '/notes'
 
@@ -88,11 +99,11 @@ def partials(directory):
 
 
 def config():
-    return bagtools.default_config()
+    return default_config()
 
 
 def deserialize(rec):
-    cls = Mesh if rec.msgtype == bagtools.MESH_TYPE else PolygonStamped
+    cls = Mesh if rec.msgtype == MESH_TYPE else PolygonStamped
     return deserialize_message(rec.data, cls)
 
 
@@ -100,7 +111,7 @@ def node_outputs(rec, cfg):
     """Return what the node's code gives for a recorded message, stamped at its log time."""
     msg = deserialize(rec)
     header = None
-    if rec.msgtype == bagtools.MESH_TYPE:
+    if rec.msgtype == MESH_TYPE:
         header = Header(frame_id=cfg.mesh_frame_id,
                         stamp=Time(sec=rec.stamp // 10**9, nanosec=rec.stamp % 10**9))
     return plan_from_message(msg, cfg, header)
@@ -135,7 +146,7 @@ def good(records, cfg=None):
     """Return the records the planner accepts with *cfg* (default: the node's config)."""
     out = []
     for rec in records:
-        if rec.msgtype not in (bagtools.MESH_TYPE, bagtools.POLYGON_TYPE):
+        if rec.msgtype not in (MESH_TYPE, POLYGON_TYPE):
             continue
         try:
             node_outputs(rec, cfg or config())
@@ -199,7 +210,7 @@ def test_offline_output_matches_node_code_and_core(tmp_path, storage):
     records = mixed_records(rng, count=10)
     write_bag(tmp_path / 'in', storage, records)
     warnings = []
-    summary = bagtools.plan_bag(tmp_path / 'in', tmp_path / 'out', warn=warnings.append)
+    summary = plan_bag(tmp_path / 'in', tmp_path / 'out', warn=warnings.append)
 
     plannable = [r for r in records if r.topic != NOTES]
     accepted = good(records)
@@ -222,8 +233,8 @@ def test_offline_output_matches_node_code_and_core(tmp_path, storage):
     for rec in accepted:
         pose_rec = poses[(rec.topic + '/grasp_contacts', rec.stamp)]
         marker_rec = markers[(rec.topic + '/grasp_markers', rec.stamp)]
-        assert pose_rec.msgtype == bagtools.POSES_TYPE
-        assert marker_rec.msgtype == bagtools.MARKERS_TYPE
+        assert pose_rec.msgtype == POSES_TYPE
+        assert marker_rec.msgtype == MARKERS_TYPE
         # Bit for bit what the node's code publishes, stamped with the log time.
         expected = node_outputs(rec, cfg)
         pa = deserialize_message(pose_rec.data, PoseArray)
@@ -236,7 +247,7 @@ def test_offline_output_matches_node_code_and_core(tmp_path, storage):
         assert len(deserialize_message(marker_rec.data, MarkerArray).markers) > 0
         # And the same contacts and push directions as the core, planned from the arrays.
         msg = deserialize(rec)
-        if rec.msgtype == bagtools.POLYGON_TYPE:
+        if rec.msgtype == POLYGON_TYPE:
             assert pa.header == msg.header
             pts = points_from_polygon(msg)
             assert np.all(pts[:, 2] == 0.0)
@@ -295,7 +306,7 @@ def test_cli_converts_storage_and_prints_summary(tmp_path, capsys, source, targe
 def test_progress_bar_and_quiet(tmp_path, capsys):
     records = mixed_records(np.random.default_rng(8), count=4, bad=False)
     write_bag(tmp_path / 'in', 'mcap', records)
-    bagtools.plan_bag(tmp_path / 'in', tmp_path / 'out', progress=True)
+    plan_bag(tmp_path / 'in', tmp_path / 'out', progress=True)
     err = capsys.readouterr().err
     assert '\r[' in err and '] 4/4 ' in err
     status, _, err = cli(capsys, 'bag', '--quiet', tmp_path / 'in', tmp_path / 'out2')
@@ -439,7 +450,7 @@ def test_replay_into_live_node_matches_offline(tmp_path, listener):
     bag = tmp_path / 'in'
     records = mixed_records(np.random.default_rng(15), count=8, step_ns=200_000_000)
     write_bag(bag, 'mcap', records)
-    bagtools.plan_bag(bag, tmp_path / 'out')
+    plan_bag(bag, tmp_path / 'out')
     offline = [r for r in read_bag(tmp_path / 'out') if r.topic.endswith('/grasp_contacts')]
     offline_polygons = {r.stamp: deserialize_message(r.data, PoseArray) for r in offline
                         if r.topic == POLYGON_TOPIC + '/grasp_contacts'}
@@ -452,13 +463,13 @@ def test_replay_into_live_node_matches_offline(tmp_path, listener):
     replay = None
     try:
         listener.spin_until(lambda: listener.node.count_publishers('/grasp_contacts') > 0,
-                            'the node to start', timeout=PROCESS_TIMEOUT_S)
+                            'the node to start', timeout=NODE_TIMEOUT_S)
         replay = subprocess.Popen(
             [sys.executable, '-m', 'grasp_planner_ros.cli', 'replay', str(bag), '--rate', '2',
              '--wait-for-subscribers', '--topics', MESH_TOPIC, POLYGON_TOPIC],
             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         listener.spin_until(lambda: len(live) >= len(offline), 'the live PoseArrays',
-                            timeout=PROCESS_TIMEOUT_S)
+                            timeout=NODE_TIMEOUT_S)
         _, replay_err = replay.communicate(timeout=PROCESS_TIMEOUT_S)
         assert replay.returncode == 0, replay_err
     finally:
@@ -491,8 +502,10 @@ def test_replay_timing_rate_and_clock(tmp_path, listener):
          '--rate', str(rate), '--clock', '--wait-for-subscribers'],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        listener.spin_until(lambda: len(notes) == len(records), 'the replayed notes')
-        listener.spin_until(lambda: replay.poll() is not None, 'the replay to end')
+        listener.spin_until(lambda: len(notes) == len(records), 'the replayed notes',
+                            timeout=PROCESS_TIMEOUT_S)
+        listener.spin_until(lambda: replay.poll() is not None, 'the replay to end',
+                            timeout=PROCESS_TIMEOUT_S)
     finally:
         status, err = stop(replay)
     assert status == 0 and 'Traceback' not in err
@@ -522,7 +535,8 @@ def test_replay_loop_stops_cleanly_on_sigint(tmp_path, listener):
          '--loop', '--rate', '4', '--wait-for-subscribers'],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        listener.spin_until(lambda: len(notes) >= 3 * len(records), 'three loops')
+        listener.spin_until(lambda: len(notes) >= 3 * len(records), 'three loops',
+                            timeout=PROCESS_TIMEOUT_S)
     finally:
         status, err = stop(replay)
     assert status == 0 and 'Traceback' not in err
@@ -543,6 +557,6 @@ def test_replay_bad_input(tmp_path, capsys):
 
 def test_replay_qos_is_reliable_transient_local():
     conn = type('C', (), {'ext': type('E', (), {'offered_qos_profiles': [LATCHED_QOS]})()})()
-    qos = bagtools._replay_qos(conn, rclpy.qos)
+    qos = _replay_qos(conn)
     assert qos.reliability == ReliabilityPolicy.RELIABLE
     assert qos.durability == DurabilityPolicy.TRANSIENT_LOCAL and qos.depth == 1

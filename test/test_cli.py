@@ -27,7 +27,10 @@ import pytest
 PLANAR_KEYS = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals',
                'grip_center', 'category', 'q1', 'q2', 'force_closure', 'hull_vertices',
                'elapsed_ms'}
-TIMEOUT_S = 120
+#: Longest run of one CLI subprocess (s).  Generous, so the tests do not depend on a fast
+#: machine: each run pays the Python, numpy and scipy imports, and a 3-D plan in a fresh
+#: install location may compile the kernels (numba, until they are built ahead of time).
+TIMEOUT_S = 120.0
 
 
 def run_cli(*args):
@@ -167,3 +170,29 @@ def test_large_offset_and_tiny_shape(tmp_path):
         data = plan_json(str(path))
         assert data['outer_side'] == pytest.approx(triangle_oracle(pts) * scale, rel=1e-6)
         assert all(_no_nan(v) for v in data.values())
+
+
+def test_ros_commands_are_listed_and_dispatched():
+    top = run_cli('--help')
+    assert top.returncode == 0 and 'bag' in top.stdout and 'replay' in top.stdout
+    bag = run_cli('bag', '--help')
+    assert bag.returncode == 0, bag.stderr
+    assert 'grasp-planner bag' in bag.stdout and '--friction' in bag.stdout
+    assert '--mesh-frame-id' in bag.stdout and '--planarity-tolerance' in bag.stdout
+    replay = run_cli('replay', '--help')
+    assert replay.returncode == 0 and '--rate' in replay.stdout
+
+
+def test_ros_command_without_ros_is_a_one_line_error():
+    # Importing a module whose sys.modules entry is None raises ImportError: as if the
+    # [bag] extra were not installed.
+    probe = ("import sys; sys.modules['rosbags'] = None\n"
+             'from grasp_planner_ros.cli import main\n'
+             "sys.exit(main(['bag', 'in.mcap', 'out']))\n")
+    out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                         timeout=TIMEOUT_S)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'Traceback' not in out.stderr, out.stderr
+    assert lines[0].startswith('grasp-planner: error: bag needs the ROS side')
+    assert '[bag] extras' in lines[0]

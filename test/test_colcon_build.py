@@ -38,8 +38,10 @@ PKG = 'grasp_planner_ros'
 #: What a colcon build of the package needs from the source tree.
 SOURCES = ['package.xml', 'setup.py', 'setup.cfg', 'resource', PKG, 'config', 'launch',
            'LICENSE']
-#: Longest colcon build allowed (a cold build here takes about 10-30 s).
-BUILD_TIMEOUT = 240.0
+#: Longest colcon build allowed.  A cold build compiles the Cython kernels with -O3 (minutes
+#: on a loaded two-core machine); generous, because the test must not depend on a fast
+#: machine, and the wait ends when colcon does.
+BUILD_TIMEOUT = 900.0
 #: The workspace's copy of the default config differs here, to prove the node read it.
 FRICTION_IN_WORKSPACE = 0.375
 assert ros_helpers.TIMEOUT > 0
@@ -107,6 +109,7 @@ def test_installed_node_finds_its_config_and_serves(workspace):
     ros = Ros()
     try:
         probe = ros.add(Probe(ros.context, ns))
+        # STARTUP_TIMEOUT (ros_helpers) is generous: a fresh install space has no caches.
         assert probe.wait_connected(STARTUP_TIMEOUT), 'installed node not discovered'
         values = probe.get_parameters('default_config_file', 'friction_coefficient')
         share = str(ws / 'install' / PKG / 'share' / PKG)

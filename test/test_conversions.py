@@ -12,33 +12,25 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Message conversions: round trips, the pose convention, plane fitting, bad messages."""
-
-from dataclasses import replace
-import math
-import os
+"""Message conversions and markers: round trips, pose convention, plane fitting, bad input."""
 
 from geometry_msgs.msg import PolygonStamped, PoseArray
 from grasp_planner_ros import plan_grasp
-from grasp_planner_ros.ros.conversions import (arrays_from_mesh, config_from_parameters,
-                                           finger_frame, frame_from_pose, grasp_from_poses,
-                                           matrix_from_quaternion, mesh_from_arrays,
-                                           parameters_from_config, plan_from_message,
-                                           plan_from_shape, PlannerConfig,
-                                           points_from_polygon, polygon_from_points,
-                                           pose_from_frame, quaternion_from_matrix,
-                                           read_parameter_file)
 from grasp_planner_ros.core.errors import (DegenerateShapeError, GraspPlanningError,
-                                      InvalidParameterError, InvalidShapeError)
+                                           InvalidParameterError, InvalidShapeError)
+from grasp_planner_ros.ros.conversions import (arrays_from_mesh, finger_frame, frame_from_pose,
+                                               grasp_from_poses, matrix_from_quaternion,
+                                               mesh_from_arrays, plan_from_message,
+                                               plan_from_shape, points_from_polygon,
+                                               polygon_from_points, pose_from_frame,
+                                               quaternion_from_matrix)
+from grasp_planner_ros.ros.params import PlannerConfig
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 from std_msgs.msg import Header
 import trimesh
 from visualization_msgs.msg import Marker
-
-
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _header(frame='f', sec=3, nanosec=4):
@@ -91,39 +83,6 @@ def test_mesh_round_trip_is_exact():
     vertices, triangles = arrays_from_mesh(mesh_from_arrays(mesh.vertices, mesh.faces))
     assert np.array_equal(vertices, mesh.vertices)
     assert np.array_equal(triangles, mesh.faces)
-
-
-def test_config_round_trip_and_names():
-    config = PlannerConfig(fingers=2, friction=0.25, norm='linf', mesh_frame_id='obj',
-                           max_vertices=50, publish_markers=False, marker_scale=0.1)
-    assert config_from_parameters(parameters_from_config(config)) == config
-    assert PlannerConfig(norm='LINF').norm == 'linf'
-    with pytest.raises(InvalidParameterError, match='friction_coefficient'):
-        config_from_parameters({'friction_coefficient': -1.0})
-
-
-@pytest.mark.parametrize('field, value', [
-    ('fingers', 4), ('fingers', 2.0), ('friction', -0.1), ('friction', math.inf),
-    ('norm', 'l2'), ('mesh_frame_id', ''), ('mesh_frame_id', ' map'), ('max_vertices', 2),
-    ('planarity_tolerance', math.nan), ('planarity_tolerance', 1.0), ('marker_scale', -1.0),
-    ('publish_markers', 1), ('input_queue_depth', 0), ('mesh_file', None)])
-def test_config_rejects(field, value):
-    with pytest.raises(InvalidParameterError, match=field.split('_')[0]):
-        replace(PlannerConfig(), **{field: value})
-
-
-def test_read_parameter_file_precedence(tmp_path):
-    path = tmp_path / 'p.yaml'
-    path.write_text('/**:\n  ros__parameters:\n    fingers: 2\n    force_norm: linf\n'
-                    'gp:\n  ros__parameters:\n    fingers: 3\n'
-                    'other:\n  ros__parameters:\n    fingers: 9\n')
-    assert read_parameter_file(path, 'gp') == {'fingers': 3, 'force_norm': 'linf'}
-    bad = tmp_path / 'bad.yaml'
-    bad.write_text('- just a list\n')
-    with pytest.raises(InvalidParameterError, match='not a ROS 2 parameter file'):
-        read_parameter_file(bad)
-    with pytest.raises(InvalidParameterError, match='cannot read'):
-        read_parameter_file(tmp_path / 'missing.yaml')
 
 
 def _random_polygon(seed, count=30):
@@ -327,8 +286,3 @@ def test_rejects_other_messages_and_configs():
         plan_from_message(Header(), PlannerConfig())
     with pytest.raises(InvalidParameterError, match='PlannerConfig'):
         plan_from_message(PolygonStamped(), {'fingers': 3})
-
-
-def test_repo_yaml_is_a_parameter_file():
-    values = read_parameter_file(os.path.join(REPO, 'config', 'grasp_planner.yaml'))
-    assert config_from_parameters(values) == PlannerConfig()

@@ -87,7 +87,7 @@ def test_config_file_exists_is_installed_and_valid():
     assert "glob('config/*.yaml')" in setup_text and "glob('launch/*.launch.py')" in setup_text
     with open(path, encoding='utf-8') as stream:
         data = yaml.safe_load(stream)
-    from grasp_planner_ros.ros.conversions import PARAMETER_FIELDS
+    from grasp_planner_ros.ros.params import PARAMETER_FIELDS
     assert set(data['/**']['ros__parameters']) == set(PARAMETER_FIELDS)
 
 

@@ -19,16 +19,20 @@ import json
 import os
 import subprocess
 import threading
+import time
 
 from grasp_planner_ros import plan_grasp
-from grasp_planner_ros.ros import conversions, node as node_module
-from grasp_planner_ros.ros.conversions import (grasp_from_poses, mesh_from_arrays, PlannerConfig,
-                                           polygon_from_points)
-from grasp_planner_ros.ros.node import GraspPlannerNode
+from grasp_planner_ros.ros import node as node_module, params
+from grasp_planner_ros.ros.conversions import (grasp_from_poses, mesh_from_arrays,
+                                               polygon_from_points)
+from grasp_planner_ros.ros.node import create_executor, GraspPlannerNode
+from grasp_planner_ros.ros.params import PlannerConfig
 import numpy as np
 from proc_helpers import interrupt
 import pytest
+from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 # ros_helpers sets ROS_DOMAIN_ID and localhost-only discovery on import, before any
 # rclpy.init of this module's fixtures.
 import ros_helpers
@@ -59,12 +63,26 @@ def ros():
 
 @pytest.fixture
 def planner(ros):
-    """(node, probe) in a fresh namespace, connected."""
+    """
+    (node, probe) in a fresh namespace, connected.
+
+    The node spins on the executor main() ships (create_executor(), in its own thread), the
+    probe on the test's own executor, as another process would.
+    """
     ns = unique_namespace()
-    node = ros.add(GraspPlannerNode(context=ros.context, namespace=ns))
-    probe = ros.add(Probe(ros.context, ns))
-    assert probe.wait_connected(), 'planner not discovered'
-    return node, probe
+    node = GraspPlannerNode(context=ros.context, namespace=ns)
+    executor = create_executor(context=ros.context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        probe = ros.add(Probe(ros.context, ns))
+        assert probe.wait_connected(), 'planner not discovered'
+        yield node, probe
+    finally:
+        executor.shutdown(timeout_sec=TIMEOUT)
+        node.destroy_node()
+        thread.join(TIMEOUT)
 
 
 def _assert_convention(poses_msg, contacts, pushes, grip_normal, atol):
@@ -255,7 +273,28 @@ def test_bad_messages_leave_node_serving(planner):
         assert probe.plan().success, name
 
 
+def _interrupt():
+    raise KeyboardInterrupt
+
+
+def test_main_spins_the_executor_the_tests_use(monkeypatch):
+    """main() builds its executor with create_executor(), the one the planner fixture spins."""
+    made = []
+
+    def recording_executor(context=None):
+        executor = create_executor(context)
+        monkeypatch.setattr(executor, 'spin', _interrupt)   # as SIGINT would, at once
+        made.append(executor)
+        return executor
+
+    monkeypatch.setattr(node_module, 'create_executor', recording_executor)
+    args = ['grasp_planner', '--ros-args', '-r', f'__ns:={unique_namespace()}']
+    assert node_module.main(args) == 0
+    assert len(made) == 1
+
+
 def test_slow_plan_does_not_block_service_or_parameters(planner, monkeypatch):
+    """Under the single-threaded executor main() uses, as the planner fixture spins it."""
     node, probe = planner
     release = threading.Event()
     entered = threading.Event()
@@ -327,8 +366,18 @@ def test_default_config_values_are_used(ros, tmp_path):
 
 
 def test_yaml_matches_builtin_defaults():
-    values = conversions.read_parameter_file(os.path.join(REPO, 'config', 'grasp_planner.yaml'))
-    assert values == conversions.parameters_from_config(PlannerConfig())
+    values = params.read_parameter_file(os.path.join(REPO, 'config', 'grasp_planner.yaml'))
+    assert values == params.parameters_from_config(PlannerConfig())
+
+
+def _plan_until(probe, text, timeout=TIMEOUT):
+    """Call ~/plan until its message holds *text* (the shape may still be on its way)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        response = probe.plan()
+        message = '' if response is None else response.message
+        if text in message or time.monotonic() > deadline:
+            return message
 
 
 def _start(args):
@@ -344,6 +393,7 @@ def test_executable_with_ros_args(ros, tmp_path):
                    '--params-file', str(params), '-p', 'friction_coefficient:=0.2'])
     try:
         probe = ros.add(Probe(ros.context, ns, planner_name='gp'))
+        logs = probe.collect(Log, '/rosout', QoSProfile(depth=100))
         assert probe.wait_connected(STARTUP_TIMEOUT), 'subprocess node not discovered'
         assert probe.get_parameters('fingers', 'friction_coefficient') == {
             'fingers': 2, 'friction_coefficient': 0.2}
@@ -363,7 +413,11 @@ def test_executable_with_ros_args(ros, tmp_path):
         response = probe.plan()
         assert response.success and json.loads(response.message)['fingers'] == 3
         probe.mesh_pub.publish(mesh_from_arrays(np.zeros((0, 3)), np.zeros((0, 3))))
-        assert probe.wait_for(lambda: 'empty' in probe.plan().message)
+        assert 'empty' in _plan_until(probe, 'empty')
+        # ~/plan answers from the latest shape at once; the worker's warning about the queued
+        # mesh may come later, so wait for it before interrupting the node.
+        assert probe.wait_for(lambda: any(m.name.endswith('gp') and 'object_mesh' in m.msg
+                                          for m in logs)), logs
     finally:
         code, out, err = interrupt(proc, EXIT_TIMEOUT)
     assert code == 0, err

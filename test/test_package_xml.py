@@ -22,6 +22,7 @@ package) plus the structural rules of REP 149 that matter here.
 
 import ast
 import os
+import re
 import sys
 
 from catkin_pkg.package import parse_package
@@ -48,7 +49,6 @@ ROSDEP = {
     'launch_ros': 'launch_ros',
     'numpy': 'python3-numpy',
     'scipy': 'python3-scipy',
-    'numba': 'python3-numba',
     'trimesh': 'python3-trimesh-pip',
     'matplotlib': 'python3-matplotlib',
     'yaml': 'python3-yaml',
@@ -60,6 +60,9 @@ ROSDEP = {
     'ament_flake8': 'ament_flake8',
     'ament_pep257': 'ament_pep257',
     'setuptools': 'python3-setuptools',
+    'Cython': 'cython3',
+    'cython': 'cython3',
+    'wheel': 'python3-wheel',
 }
 #: Local modules: the package itself and the helper modules beside tests and benchmarks.
 LOCAL = {'grasp_planner_ros'} | {
@@ -130,3 +133,25 @@ def test_test_imports_are_declared(folder):
     for module, where in sorted(_imports(folder).items()):
         assert module in ROSDEP, f'{where}: import {module} has no rosdep key in this test'
         assert ROSDEP[module] in declared, f'{where}: {ROSDEP[module]} not declared'
+
+
+def test_build_requirements_are_build_depends():
+    """pyproject.toml's [build-system] requires and setup.py's imports, for rosdep too."""
+    with open(os.path.join(REPO, 'pyproject.toml'), encoding='utf-8') as stream:
+        text = stream.read()
+    block = re.search(r'\[build-system\].*?requires\s*=\s*\[(.*?)\]', text, re.S)
+    assert block, 'pyproject.toml has no [build-system] requires'
+    names = {re.split(r'[<>=!~ ;\[]', item.strip().strip('"\''))[0]
+             for item in block.group(1).split(',') if item.strip()}
+    with open(os.path.join(REPO, 'setup.py'), encoding='utf-8') as stream:
+        tree = ast.parse(stream.read())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level == 0:
+            top = node.module.split('.')[0]
+            if top not in sys.stdlib_module_names:
+                names.add(top)
+    declared = _declared('build_depend', 'buildtool_depend', 'depend')
+    assert {'setuptools', 'cython'} <= {n.lower() for n in names}
+    for name in sorted(names):
+        assert name in ROSDEP, f'build requirement {name} has no rosdep key in this test'
+        assert ROSDEP[name] in declared, f'{ROSDEP[name]} ({name}) not a build_depend'

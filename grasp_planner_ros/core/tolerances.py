@@ -91,3 +91,21 @@ __all__ += ['OFFSET_ROUNDING_ULPS']
 REL_RANK = 1e-14
 
 __all__ += ['REL_RANK']
+
+#: The pruned enumeration's and band search's sharper (second-order) test prunes with this
+#: many times ``REL_BOUND_ROUNDING`` of slack: its closed form (u* of the pair's best frame)
+#: carries more rounding than the plain bounds.
+SHARP_SLACK_FACTOR = 1e3
+
+#: ... and runs only when the pair matrix's smaller singular value s2 is at least this
+#: fraction of the pair value P2: below it u* is dominated by rounding, and the plain bound
+#: P2 + r_k is used instead.
+REL_SHARP_S2 = 1e-3
+
+__all__ += ['SHARP_SLACK_FACTOR', 'REL_SHARP_S2']
+
+#: Half-width, radians, below which a box of the branch and bound is closed by scoring its
+#: candidate triples whatever their number: finer boxes would only resolve rounding.
+REL_TINY_BOX = 1e-9
+
+__all__ += ['REL_TINY_BOX']

@@ -21,7 +21,14 @@ import numpy as np
 
 from .errors import InvalidParameterError, InvalidShapeError
 
-__all__ = ['NORMS', 'check_fingers', 'check_friction', 'check_norm', 'as_point_array']
+__all__ = ['FINGER_COUNTS', 'MIN_FRICTION', 'NORMS', 'check_fingers', 'check_friction',
+           'check_norm', 'as_point_array']
+
+#: Finger counts the planner solves: the maximum chord (2) and the triangle or prism (3).
+FINGER_COUNTS = (2, 3)
+
+#: Smallest Coulomb friction coefficient (frictionless contacts); there is no upper bound.
+MIN_FRICTION = 0.0
 
 #: Finger-force norms understood by the planner.
 NORMS = ('l1', 'linf')
@@ -29,10 +36,11 @@ NORMS = ('l1', 'linf')
 
 def check_fingers(fingers):
     """Return *fingers* as an int, or raise :class:`InvalidParameterError` unless 2 or 3."""
+    counts = ' or '.join(str(k) for k in FINGER_COUNTS)
     if isinstance(fingers, bool) or not isinstance(fingers, numbers.Integral):
-        raise InvalidParameterError(f'fingers must be the integer 2 or 3, got {fingers!r}')
-    if int(fingers) not in (2, 3):
-        raise InvalidParameterError(f'fingers must be 2 or 3, got {int(fingers)}')
+        raise InvalidParameterError(f'fingers must be the integer {counts}, got {fingers!r}')
+    if int(fingers) not in FINGER_COUNTS:
+        raise InvalidParameterError(f'fingers must be {counts}, got {int(fingers)}')
     return int(fingers)
 
 
@@ -43,15 +51,16 @@ def check_friction(friction):
     mu = float(friction)
     if not math.isfinite(mu):
         raise InvalidParameterError(f'friction must be finite, got {mu}')
-    if mu < 0.0:
-        raise InvalidParameterError(f'friction must be >= 0, got {mu}')
+    if mu < MIN_FRICTION:
+        raise InvalidParameterError(f'friction must be >= {MIN_FRICTION:g}, got {mu}')
     return mu
 
 
 def check_norm(norm):
     """Return the norm name, or raise :class:`InvalidParameterError` unless 'l1' or 'linf'."""
     if not isinstance(norm, str) or norm.lower() not in NORMS:
-        raise InvalidParameterError(f"norm must be one of 'l1', 'linf', got {norm!r}")
+        names = ', '.join(repr(n) for n in NORMS)
+        raise InvalidParameterError(f'norm must be one of {names}, got {norm!r}')
     return norm.lower()
 
 

@@ -12,4 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The ROS 2 side: the node, message conversions, the parameter schema and the bag tools."""
+"""
+The ROS 2 side, a thin skin around :mod:`grasp_planner_ros.core`.
+
+- :mod:`.params`: the parameter schema, :class:`~.params.PlannerConfig` and what derives
+  from them (descriptors, validation, the bag tool's options, parameter files);
+- :mod:`.conversions`: messages to arrays and back, poses, planning a message;
+- :mod:`.markers`: the RViz MarkerArray of a grasp;
+- :mod:`.node`: the ``grasp_planner`` node;
+- :mod:`.bag` and :mod:`.replay`: ``grasp-planner bag`` and ``grasp-planner replay``, with
+  what they share in :mod:`.bagio`.
+
+Nothing is imported here, so ``import grasp_planner_ros.ros`` stays cheap.
+"""

@@ -16,7 +16,9 @@
 Messages in, messages out: the ROS skin around :func:`~grasp_planner_ros.plan_grasp`.
 
 Shared by the live node and the rosbag tools, so that both give bit-identical answers for
-the same message.  Nothing here touches rclpy nodes; only message classes are used.
+the same message.  Nothing here touches rclpy nodes; only message classes are used.  The
+settings come from :mod:`~grasp_planner_ros.ros.params`, the RViz markers from
+:mod:`~grasp_planner_ros.ros.markers`.
 
 Pose convention (``grasp_contacts``): one pose per finger, position = contact point, +x
 along the finger's push direction (the inward normal), +z along the grip-plane normal (the
@@ -30,35 +32,27 @@ The plane normal of a polygon is the normal of its least-squares plane, oriented
 from dataclasses import dataclass, field, replace
 from functools import cached_property, partial
 import math
-import os
-import sys
 from typing import Optional
 
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Point32, PolygonStamped, Pose, PoseArray, Quaternion
 import numpy as np
 from shape_msgs.msg import Mesh, MeshTriangle
-from std_msgs.msg import ColorRGBA, Header
-from visualization_msgs.msg import Marker, MarkerArray
+from std_msgs.msg import Header
 
+from .markers import grasp_markers
+from .params import PlannerConfig
 from ..core.errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
 from ..core.planner import plan_grasp
 from ..core.result import frozen_array, GraspResult
-from ..core.tolerances import ANGLE_TOL, REL_FLOAT32, REL_PLANARITY
-from ..core.validation import as_point_array, check_fingers, check_friction, check_norm
+from ..core.tolerances import ANGLE_TOL, REL_FLOAT32
+from ..core.validation import as_point_array
 
 __all__ = [
-    'PACKAGE_NAME',
-    'PARAMETER_FIELDS',
-    'PlannerConfig',
     'PlanOutput',
     'plan_from_message',
     'plan_from_shape',
     'output_from_result',
-    'config_from_parameters',
-    'parameters_from_config',
-    'find_default_config',
-    'read_parameter_file',
     'copy_header',
     'points_from_polygon',
     'polygon_from_points',
@@ -71,203 +65,6 @@ __all__ = [
     'grasp_from_poses',
     'finger_frame',
 ]
-
-PACKAGE_NAME = 'grasp_planner_ros'
-
-#: ROS parameter name -> :class:`PlannerConfig` field.
-PARAMETER_FIELDS = {
-    'fingers': 'fingers',
-    'friction_coefficient': 'friction',
-    'force_norm': 'norm',
-    'mesh_frame_id': 'mesh_frame_id',
-    'mesh_file': 'mesh_file',
-    'max_vertices': 'max_vertices',
-    'planarity_tolerance': 'planarity_tolerance',
-    'publish_markers': 'publish_markers',
-    'marker_scale': 'marker_scale',
-    'input_queue_depth': 'input_queue_depth',
-    'output_queue_depth': 'output_queue_depth',
-}
-
-# Marker ids inside the namespace: fingers 0..k-1, then these (k at most 3).
-_ID_SHAPE, _ID_CENTER, _ID_TEXT = 10, 11, 12
-_RED = (0.9, 0.2, 0.2, 1.0)
-_GREEN = (0.2, 0.8, 0.3, 1.0)
-_YELLOW = (1.0, 0.85, 0.1, 1.0)
-_WHITE = (1.0, 1.0, 1.0, 1.0)
-
-
-@dataclass(frozen=True)
-class PlannerConfig:
-    """
-    Immutable planner settings, one field per node parameter (validated on creation).
-
-    Attributes
-    ----------
-    fingers : int
-        2 or 3 (parameter ``fingers``).
-    friction : float
-        Coulomb friction coefficient mu >= 0, dimensionless (``friction_coefficient``).
-    norm : str
-        Finger-force norm, 'l1' or 'linf' (``force_norm``).
-    mesh_frame_id : str
-        Frame of ``shape_msgs/Mesh`` inputs, which carry no header (``mesh_frame_id``).
-    mesh_file : str
-        Mesh file or ``builtin:NAME`` the ``~/plan`` service plans when set; '' = none.
-    max_vertices : int
-        Inputs with more vertices (polygon points or mesh vertices) are rejected.
-    planarity_tolerance : float
-        Out-of-plane distance allowed for polygon points, relative to the polygon radius.
-    publish_markers : bool
-        Whether the node publishes ``grasp_markers``.
-    marker_scale : float
-        Marker size in input units (metres); 0 sizes them from the grasp itself.
-    input_queue_depth : int
-        Depth of the keep-last input subscriptions.
-    output_queue_depth : int
-        Depth of the latched outputs: 1 latches the latest grasp; a deeper history keeps a
-        fast stream reliable for subscribers that fall a few messages behind.
-
-    Raises
-    ------
-    InvalidParameterError
-        On construction (also through :func:`dataclasses.replace`) when a value breaks its
-        rule; the message names the parameter.
-
-    """
-
-    fingers: int = 3
-    friction: float = 0.5
-    norm: str = 'l1'
-    mesh_frame_id: str = 'base_link'
-    mesh_file: str = ''
-    max_vertices: int = 200000
-    planarity_tolerance: float = REL_PLANARITY
-    publish_markers: bool = True
-    marker_scale: float = 0.0
-    input_queue_depth: int = 10
-    output_queue_depth: int = 1
-
-    def __post_init__(self):
-        """Validate and normalise every field."""
-        object.__setattr__(self, 'fingers', check_fingers(self.fingers))
-        object.__setattr__(self, 'friction', check_friction(self.friction))
-        object.__setattr__(self, 'norm', check_norm(self.norm))
-        frame = self.mesh_frame_id
-        if not isinstance(frame, str) or not frame.strip() or frame != frame.strip():
-            raise InvalidParameterError(
-                f'mesh_frame_id must be a non-empty frame name without spaces, got {frame!r}')
-        if not isinstance(self.mesh_file, str):
-            raise InvalidParameterError(f'mesh_file must be a string, got {self.mesh_file!r}')
-        _check_int('max_vertices', self.max_vertices, 3)
-        _check_int('input_queue_depth', self.input_queue_depth, 1)
-        _check_int('output_queue_depth', self.output_queue_depth, 1)
-        _check_real('planarity_tolerance', self.planarity_tolerance, upper=1.0)
-        _check_real('marker_scale', self.marker_scale)
-        if not isinstance(self.publish_markers, bool):
-            raise InvalidParameterError(
-                f'publish_markers must be true or false, got {self.publish_markers!r}')
-        object.__setattr__(self, 'planarity_tolerance', float(self.planarity_tolerance))
-        object.__setattr__(self, 'marker_scale', float(self.marker_scale))
-
-
-def _check_int(name, value, minimum):
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise InvalidParameterError(f'{name} must be an integer >= {minimum}, got {value!r}')
-
-
-def _check_real(name, value, upper=math.inf):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InvalidParameterError(f'{name} must be a number, got {value!r}')
-    if not math.isfinite(value) or value < 0.0 or value >= upper:
-        bound = '' if upper == math.inf else f' and < {upper:g}'
-        raise InvalidParameterError(f'{name} must be finite, >= 0{bound}, got {value!r}')
-
-
-def config_from_parameters(values, base=None):
-    """
-    Return *base* (default: :class:`PlannerConfig()`) with ROS parameters applied.
-
-    Parameters
-    ----------
-    values : mapping of str to value
-        ROS parameter names (see :data:`PARAMETER_FIELDS`); other names are ignored.
-    base : PlannerConfig, optional
-        Config whose other fields are kept.
-
-    Raises
-    ------
-    InvalidParameterError
-        If a value breaks its rule; the message starts with the parameter name.
-
-    """
-    config = PlannerConfig() if base is None else base
-    for name, value in values.items():
-        if name not in PARAMETER_FIELDS:
-            continue
-        try:
-            config = replace(config, **{PARAMETER_FIELDS[name]: value})
-        except InvalidParameterError as exc:
-            raise InvalidParameterError(f'parameter {name}={value!r} rejected: {exc}') from None
-    return config
-
-
-def parameters_from_config(config):
-    """Return the ROS parameter values of *config* as a dict (inverse of the above)."""
-    return {name: getattr(config, attr) for name, attr in PARAMETER_FIELDS.items()}
-
-
-def find_default_config():
-    """
-    Return the path of the default ``config/grasp_planner.yaml``, or None if not found.
-
-    Looked up, in order: the package's share directory in the ament index (a colcon or ROS
-    install), ``<sys.prefix>/share/grasp_planner_ros`` (``pip install .``), and the source
-    checkout beside this package (``pip install -e .``).
-    """
-    name = os.path.join('config', 'grasp_planner.yaml')
-    candidates = []
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(os.path.join(get_package_share_directory(PACKAGE_NAME), name))
-    except (ImportError, LookupError, OSError, ValueError):
-        pass  # no ament index (pip install): fall through to the other places
-    candidates.append(os.path.join(sys.prefix, 'share', PACKAGE_NAME, name))
-    candidates.append(os.path.join(os.path.dirname(os.path.dirname(
-        os.path.abspath(__file__))), name))
-    for path in candidates:
-        if os.path.isfile(path):
-            return path
-    return None
-
-
-def read_parameter_file(path, node_name='grasp_planner'):
-    """
-    Return the ``ros__parameters`` of a ROS 2 parameter file for *node_name* as a dict.
-
-    Entries for ``/**``, ``/**/node_name``, ``node_name`` and ``/node_name`` are merged in
-    that order (later, more specific ones win).
-
-    Raises
-    ------
-    InvalidParameterError
-        Unreadable file or not a ROS 2 parameter file.
-
-    """
-    import yaml
-    try:
-        with open(path, encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as exc:
-        raise InvalidParameterError(f'{path}: cannot read parameter file: {exc}') from None
-    if not isinstance(data, dict):
-        raise InvalidParameterError(f'{path}: not a ROS 2 parameter file')
-    merged = {}
-    for key in ('/**', f'/**/{node_name}', node_name, f'/{node_name}'):
-        entry = data.get(key)
-        if isinstance(entry, dict) and isinstance(entry.get('ros__parameters'), dict):
-            merged.update(entry['ros__parameters'])
-    return merged
 
 
 @dataclass(frozen=True)
@@ -484,13 +281,8 @@ def _polygon_plane(points, rel_tol):
     # Allowed out-of-plane / off-line distance: relative to the polygon's size, but never
     # below the float32 rounding of Point32 coordinates of this magnitude.
     tol = max(rel_tol * radius, REL_FLOAT32 * float(np.max(np.abs(points))))
-    flat_axes = np.flatnonzero(np.ptp(points, axis=0) == 0.0)
     _, _, vt = np.linalg.svd(centred, full_matrices=False)
-    if flat_axes.size:
-        normal = np.eye(3)[flat_axes[-1]]   # exactly axis-aligned plane: keep the axis exact
-    else:
-        normal = _oriented_normal(vt[2] if vt.shape[0] == 3
-                                  else np.array(_cross(vt[0], vt[1])))
+    normal = _plane_normal(points, vt)
     off_plane = float(np.max(np.abs(centred @ normal)))
     if off_plane > tol:
         raise InvalidShapeError(
@@ -500,14 +292,26 @@ def _polygon_plane(points, rel_tol):
     if width <= tol:
         raise DegenerateShapeError(
             f'polygon is degenerate: its {n} points are collinear (width {width:.3g})')
+    origin = (centroid @ normal) * normal   # projection of the frame origin onto the plane
+    axes = _plane_axes(normal)
+    local = points - origin
+    return origin, axes, np.column_stack([local @ axes[0], local @ axes[1]])
+
+
+def _plane_normal(points, vt):
+    """Return the unit normal of the least-squares plane (rows *vt* of the SVD), oriented."""
+    flat_axes = np.flatnonzero(np.ptp(points, axis=0) == 0.0)
+    if flat_axes.size:
+        return np.eye(3)[flat_axes[-1]]     # exactly axis-aligned plane: keep the axis exact
+    return _oriented_normal(vt[2] if vt.shape[0] == 3 else np.array(_cross(vt[0], vt[1])))
+
+
+def _plane_axes(normal):
+    """Return rows u, v, n: u is the frame axis least aligned with n, made normal to it."""
     u = _axis_least_aligned(normal)
     u = u - (u @ normal) * normal
     u /= np.linalg.norm(u)
-    v = np.array(_cross(normal, u))
-    origin = (centroid @ normal) * normal   # projection of the frame origin onto the plane
-    axes = np.stack([u, v, normal])
-    local = points - origin
-    return origin, axes, np.column_stack([local @ u, local @ v])
+    return np.stack([u, np.array(_cross(normal, u)), normal])
 
 
 def _check_size(count, what, config):
@@ -550,37 +354,45 @@ def plan_from_message(msg, config, header=None):
     if not isinstance(config, PlannerConfig):
         raise InvalidParameterError(f'config must be a PlannerConfig, got {type(config)!r}')
     if isinstance(msg, PolygonStamped):
-        _check_size(len(msg.polygon.points), 'polygon', config)
-        points = as_point_array(points_from_polygon(msg), dims=(3,), name='polygon')
-        out_header = copy_header(msg.header if header is None else header)
-        origin, axes, pts2 = _polygon_plane(points, config.planarity_tolerance)
-        planar = plan_grasp(pts2, fingers=config.fingers, friction=config.friction,
-                            norm=config.norm)
-        return _output_planar(planar, origin, axes, out_header, config)
+        return _plan_polygon(msg, config, msg.header if header is None else header)
     if isinstance(msg, Mesh):
-        _check_size(len(msg.vertices), 'mesh', config)
-        if not msg.vertices or not msg.triangles:
-            raise InvalidShapeError(
-                f'mesh is empty: {len(msg.vertices)} vertices, {len(msg.triangles)} triangles')
-        vertices, triangles = arrays_from_mesh(msg)
-        vertices = as_point_array(vertices, dims=(3,), name='mesh vertices')
-        if triangles.max() >= vertices.shape[0]:
-            bad = int(np.argmax(triangles.max(axis=1) >= vertices.shape[0]))
-            raise InvalidShapeError(
-                f'mesh triangle {bad} has vertex index {int(triangles[bad].max())}, '
-                f'out of range for {vertices.shape[0]} vertices')
-        if header is None:
-            header = Header(frame_id=config.mesh_frame_id)
-        # Only the vertices used by a triangle belong to the surface.
-        used = vertices[np.unique(triangles)]
-        return plan_from_shape(used, config, header)
+        return _plan_mesh(msg, config, header)
     raise InvalidParameterError(
         f'expected a shape_msgs/Mesh or geometry_msgs/PolygonStamped, got {type(msg).__name__}')
 
 
+def _plan_polygon(msg, config, header):
+    """Plan a polygon in its own plane; the output is in the frame of *header*."""
+    _check_size(len(msg.polygon.points), 'polygon', config)
+    points = as_point_array(points_from_polygon(msg), dims=(3,), name='polygon')
+    origin, axes, pts2 = _polygon_plane(points, config.planarity_tolerance)
+    planar = plan_grasp(pts2, fingers=config.fingers, friction=config.friction,
+                        norm=config.norm)
+    return _output_planar(planar, origin, axes, copy_header(header), config)
+
+
+def _plan_mesh(msg, config, header):
+    """Plan the vertices a mesh's triangles use; *header* None is ``mesh_frame_id``."""
+    _check_size(len(msg.vertices), 'mesh', config)
+    if not msg.vertices or not msg.triangles:
+        raise InvalidShapeError(
+            f'mesh is empty: {len(msg.vertices)} vertices, {len(msg.triangles)} triangles')
+    vertices, triangles = arrays_from_mesh(msg)
+    vertices = as_point_array(vertices, dims=(3,), name='mesh vertices')
+    if triangles.max() >= vertices.shape[0]:
+        bad = int(np.argmax(triangles.max(axis=1) >= vertices.shape[0]))
+        raise InvalidShapeError(
+            f'mesh triangle {bad} has vertex index {int(triangles[bad].max())}, '
+            f'out of range for {vertices.shape[0]} vertices')
+    if header is None:
+        header = Header(frame_id=config.mesh_frame_id)
+    # Only the vertices used by a triangle belong to the surface.
+    return plan_from_shape(vertices[np.unique(triangles)], config, header)
+
+
 def plan_from_shape(shape, config, header):
     """
-    Plan a shape from :func:`~grasp_planner_ros.shapes.load_shape` and build the messages.
+    Plan a shape from :func:`~grasp_planner_ros.core.shapes.load_shape`, build the messages.
 
     Parameters
     ----------
@@ -604,8 +416,7 @@ def plan_from_shape(shape, config, header):
     result = plan_grasp(shape, fingers=config.fingers, friction=config.friction,
                         norm=config.norm)
     if result.dimension == 2:
-        axes = np.eye(3)
-        return _output_planar(result, np.zeros(3), axes, copy_header(header), config)
+        return _output_planar(result, np.zeros(3), np.eye(3), copy_header(header), config)
     return output_from_result(result, copy_header(header), config)
 
 
@@ -629,7 +440,7 @@ def _output_planar(planar, origin, axes, header, config):
 
 def output_from_result(result, header, config, grip_normal=None):
     """
-    Build the PoseArray and MarkerArray of a 3-D-coordinate *result*.
+    Build the PoseArray (and the MarkerArray, lazily) of a 3-D-coordinate *result*.
 
     Parameters
     ----------
@@ -652,11 +463,7 @@ def output_from_result(result, header, config, grip_normal=None):
     contacts = np.asarray(result.contacts, dtype=np.float64)
     pushes = np.asarray(result.normals, dtype=np.float64)
     if grip_normal is None:
-        if result.prism_axis is not None:
-            grip_normal = np.asarray(result.prism_axis, dtype=np.float64)
-        else:
-            grip_normal = _axis_least_aligned(pushes[0])
-            grip_normal = grip_normal - (grip_normal @ pushes[0]) * pushes[0]
+        grip_normal = _default_grip_normal(result, pushes)
     grip_normal = np.asarray(grip_normal, dtype=np.float64)
     grip_normal = grip_normal / np.linalg.norm(grip_normal)
     center = np.asarray(result.grip_center, dtype=np.float64)
@@ -666,80 +473,15 @@ def output_from_result(result, header, config, grip_normal=None):
     rotations = [finger_frame(n, grip_normal) for n in pushes]
     poses = PoseArray(header=copy_header(header),
                       poses=[pose_from_frame(c, r) for c, r in zip(contacts, rotations)])
-    builder = partial(_markers, result, contacts, rotations, center, grip_normal,
-                      copy_header(header), config)
+    builder = partial(grasp_markers, result, contacts, rotations, center, grip_normal,
+                      copy_header(header), config.marker_scale)
     return PlanOutput(result=result, poses=poses, grip_normal=frozen_array(grip_normal),
                       marker_builder=builder)
 
 
-def _color(rgba):
-    return ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
-
-
-def _point(p):
-    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
-
-
-def _marker(header, kind, ident, rgba):
-    return Marker(header=copy_header(header), ns='grasp', id=ident, type=kind,
-                  action=Marker.ADD, color=_color(rgba), lifetime=Duration(),
-                  pose=Pose(orientation=Quaternion(w=1.0)))
-
-
-def _outer_triangle(contacts, rotations, center):
-    """
-    Return the (3, 3) corners of the triangle whose sides pass through the contacts.
-
-    Each side is normal to its finger's push direction, in the grip plane through *center*;
-    None if two sides are parallel.
-    """
-    z = rotations[0][:, 2]
-    a = rotations[0][:, 0]
-    b = np.array(_cross(z, a))
-    n2 = np.array([[r[:, 0] @ a, r[:, 0] @ b] for r in rotations])
-    d = np.array([(c - center) @ a * n[0] + (c - center) @ b * n[1]
-                  for c, n in zip(contacts, n2)])
-    corners = []
-    for i, j in ((0, 1), (1, 2), (2, 0)):
-        mat = np.array([n2[i], n2[j]])
-        if abs(np.linalg.det(mat)) < ANGLE_TOL:
-            return None
-        xy = np.linalg.solve(mat, [d[i], d[j]])
-        corners.append(center + xy[0] * a + xy[1] * b)
-    return np.array(corners)
-
-
-def _markers(result, contacts, rotations, center, grip_normal, header, config):
-    """DELETEALL first (so RViz drops the previous set), then the grasp's markers."""
-    span = result.chord_length if result.fingers == 2 else result.outer_side
-    size = config.marker_scale
-    if not size > 0.0:
-        size = float(span) if span and math.isfinite(span) and span > 0.0 else 1.0
-        size *= 0.25
-    clear = Marker(header=copy_header(header), ns='grasp', action=Marker.DELETEALL)
-    items = [clear]
-    for k, (c, r) in enumerate(zip(contacts, rotations)):
-        arrow = _marker(header, Marker.ARROW, k, _RED)
-        # The arrow ends at the contact and points along the push direction.
-        arrow.points = [_point(c - size * r[:, 0]), _point(c)]
-        arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.08 * size, 0.16 * size, 0.25 * size
-        items.append(arrow)
-    shape = _marker(header, Marker.LINE_STRIP, _ID_SHAPE, _GREEN)
-    shape.scale.x = 0.03 * size
-    if result.fingers == 2:
-        shape.points = [_point(contacts[0]), _point(contacts[1])]
-    else:
-        corners = _outer_triangle(contacts, rotations, center)
-        corners = contacts if corners is None else corners
-        shape.points = [_point(p) for p in corners] + [_point(corners[0])]
-    items.append(shape)
-    dot = _marker(header, Marker.SPHERE, _ID_CENTER, _YELLOW)
-    dot.pose.position = _point(center)
-    dot.scale.x = dot.scale.y = dot.scale.z = 0.15 * size
-    items.append(dot)
-    text = _marker(header, Marker.TEXT_VIEW_FACING, _ID_TEXT, _WHITE)
-    text.pose.position = _point(center + 0.5 * size * grip_normal)
-    text.scale.z = 0.2 * size
-    text.text = f'{result.category}  Q1={result.q1:.4g}  Q2={result.q2:.4g}'
-    items.append(text)
-    return MarkerArray(markers=items)
+def _default_grip_normal(result, pushes):
+    """Return the prism axis, or for a two-finger solid grasp an axis normal to the chord."""
+    if result.prism_axis is not None:
+        return np.asarray(result.prism_axis, dtype=np.float64)
+    axis = _axis_least_aligned(pushes[0])
+    return axis - (axis @ pushes[0]) * pushes[0]

@@ -23,8 +23,9 @@ Topics (relative names, so remapping and namespaces work):
   (visualization_msgs/MarkerArray), latched;
 - serves ``~/plan`` (std_srvs/Trigger): plan the latest shape (or ``mesh_file``).
 
-All geometry lives in :mod:`grasp_planner_ros.conversions` and the core; this module only
-wires parameters, QoS and callbacks.
+All geometry lives in :mod:`grasp_planner_ros.ros.conversions` and the core, and the
+parameters are declared in :mod:`grasp_planner_ros.ros.params`; this module only wires
+parameters, QoS and callbacks.
 """
 
 from collections import deque
@@ -33,8 +34,7 @@ import sys
 import threading
 
 from geometry_msgs.msg import PolygonStamped, PoseArray
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import ParameterException
@@ -44,15 +44,18 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from shape_msgs.msg import Mesh
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
-from .conversions import (config_from_parameters, find_default_config, parameters_from_config,
-                          plan_from_message, plan_from_shape, PlannerConfig,
-                          read_parameter_file)
+from .conversions import plan_from_message, plan_from_shape
+from .markers import clear_markers
+from .params import (config_from_parameters, find_default_config, PARAMETER_FIELDS,
+                     PARAMETERS, parameters_from_config, PlannerConfig, read_parameter_file,
+                     SCHEMA)
 from ..core.errors import GraspPlanningError
-from ..core.prism import warm_up
+from ..core.shapes import load_shape
 
-__all__ = ['GraspPlannerNode', 'OUTPUT_QOS', 'input_qos', 'output_qos', 'main', 'NODE_NAME']
+__all__ = ['GraspPlannerNode', 'OUTPUT_QOS', 'input_qos', 'output_qos', 'create_executor',
+           'main', 'NODE_NAME']
 
 NODE_NAME = 'grasp_planner'
 
@@ -98,58 +101,16 @@ def input_qos(depth):
                       durability=DurabilityPolicy.VOLATILE)
 
 
-def _descriptors():
-    inf = float('inf')
-    return {
-        'fingers': ParameterDescriptor(
-            description='Number of fingers: 2 (maximum chord, planar shapes only) or 3 '
-                        '(circumscribing equilateral triangle or prism).',
-            additional_constraints='2 or 3',
-            integer_range=[IntegerRange(from_value=2, to_value=3, step=1)]),
-        'friction_coefficient': ParameterDescriptor(
-            description='Coulomb friction coefficient mu at the contacts (dimensionless).',
-            additional_constraints='finite, >= 0',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=inf)]),
-        'force_norm': ParameterDescriptor(
-            description="Finger-force norm of Q1/Q2: 'l1' (sum of normal forces) or "
-                        "'linf' (largest normal force).",
-            additional_constraints="one of 'l1', 'linf'"),
-        'mesh_frame_id': ParameterDescriptor(
-            description='Frame id stamped on results for shape_msgs/Mesh inputs, which '
-                        'have no header.',
-            additional_constraints='non-empty, no surrounding spaces'),
-        'mesh_file': ParameterDescriptor(
-            description="Mesh or shape file (or 'builtin:NAME') planned by ~/plan and on "
-                        "parameter changes instead of the latest message; '' = none. "
-                        "Units are the file's (metres expected)."),
-        'max_vertices': ParameterDescriptor(
-            description='Inputs with more vertices (polygon points, mesh vertices) are '
-                        'rejected with a warning.',
-            integer_range=[IntegerRange(from_value=3, to_value=100000000, step=1)]),
-        'planarity_tolerance': ParameterDescriptor(
-            description='Out-of-plane distance allowed for polygon points, relative to the '
-                        'polygon radius (dimensionless; float32 rounding is always allowed).',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=0.5)]),
-        'publish_markers': ParameterDescriptor(
-            description='Publish RViz markers on grasp_markers.'),
-        'marker_scale': ParameterDescriptor(
-            description='Marker size in metres (input units); 0 sizes them from the grasp.',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1000.0)]),
-        'input_queue_depth': ParameterDescriptor(
-            description='Depth of the keep-last input subscriptions (messages).',
-            read_only=True,
-            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]),
-        'output_queue_depth': ParameterDescriptor(
-            description='Depth of the latched outputs (messages): 1 latches the latest grasp; '
-                        'raise it so subscribers of a fast stream miss none.',
-            read_only=True,
-            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]),
-        'default_config_file': ParameterDescriptor(
-            description="Parameter file whose values are this node's defaults (found in the "
-                        "package share directory or source checkout; '' = built-in "
-                        'defaults). Override with -p to read another file.',
-            read_only=True),
-    }
+def create_executor(context=None):
+    """
+    Return the executor :func:`main` spins the node with (tests spin the same one).
+
+    Planning runs on the node's worker thread, so one executor thread suffices for the
+    subscriptions, ``~/plan`` and the parameter services (see :class:`GraspPlannerNode`);
+    it keeps up with a 100 Hz stream, where rclpy's MultiThreadedExecutor dropped a fifth
+    of it on two cores.
+    """
+    return SingleThreadedExecutor(context=context)
 
 
 class GraspPlannerNode(Node):
@@ -162,7 +123,7 @@ class GraspPlannerNode(Node):
         Node name, ``grasp_planner`` by default.
     default_config : str or None or False
         Parameter file supplying the declared defaults; None searches the usual places
-        (:func:`~grasp_planner_ros.conversions.find_default_config`), False uses the
+        (:func:`~grasp_planner_ros.ros.params.find_default_config`), False uses the
         built-in defaults only.
     **kwargs
         Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ...).
@@ -183,42 +144,38 @@ class GraspPlannerNode(Node):
         self._publish_lock = threading.Lock()  # keeps poses and markers of one plan together
         self._latest = None                    # (topic, msg, header or None)
         self._mesh_cache = (None, None)        # (mesh_file, loaded shape)
-        out_qos = output_qos(self._config.output_queue_depth)
-        # Load the 3-D solver's compiled loops before the topics exist: once the node is
-        # visible its first solid plans at full speed, and a burst of queued messages cannot
-        # build up behind a compile (about 0.8 s from numba's cache, 24 s without).
-        try:
-            warm_up()
-        except Exception as exc:  # noqa: B902 - planar planning still works without them
-            self.get_logger().warning(f'3-D solver warm-up failed: {exc}')
-
-        # Concurrency: subscription callbacks only queue the message; one worker thread plans
-        # queued messages and re-plans in order and publishes (rclpy publishers are thread
-        # safe).  So planning a large mesh never blocks the executor: ~/plan and the
-        # parameter services stay responsive under any executor, and main() can use the
-        # single-threaded one, which keeps up with a 100 Hz stream where rclpy's
-        # MultiThreadedExecutor dropped a fifth of it on two cores, with trivial callbacks.
-        # ~/plan plans its own shape in its callback, so it never waits behind the queue.
-        self._service_group = MutuallyExclusiveCallbackGroup()
-        self._contacts_pub = self.create_publisher(PoseArray, 'grasp_contacts', out_qos)
-        self._markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', out_qos)
-        depth = self._config.input_queue_depth
-        self._mesh_sub = self.create_subscription(
-            Mesh, 'object_mesh', self._on_mesh, input_qos(depth))
-        self._polygon_sub = self.create_subscription(
-            PolygonStamped, 'object_polygon', self._on_polygon, input_qos(depth))
-        self._plan_srv = self.create_service(Trigger, '~/plan', self._on_plan,
-                                             callback_group=self._service_group)
         self._jobs = deque()                   # (topic, msg, stamp) or _REPLAN, oldest first
         self._jobs_ready = threading.Condition()
         self._stopping = False
+        # Concurrency: subscription callbacks only queue the message; one worker thread plans
+        # queued messages and re-plans in order and publishes (rclpy publishers are thread
+        # safe).  So planning a large mesh never blocks the executor: ~/plan and the
+        # parameter services stay responsive under any executor, including the
+        # single-threaded one of create_executor() that main() uses.
         self._worker = threading.Thread(target=self._work, name='grasp_planner_worker',
                                         daemon=True)
+        self._create_interfaces()
         self._worker.start()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         if self._config.mesh_file:
             self._submit(_REPLAN)
+
+    def _create_interfaces(self):
+        """Create the latched publishers, the input subscriptions and ``~/plan``."""
+        out_qos = output_qos(self._config.output_queue_depth)
+        self._contacts_pub = self.create_publisher(PoseArray, 'grasp_contacts', out_qos)
+        self._markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', out_qos)
+        in_qos = input_qos(self._config.input_queue_depth)
+        self._mesh_sub = self.create_subscription(Mesh, 'object_mesh', self._on_mesh, in_qos)
+        self._polygon_sub = self.create_subscription(
+            PolygonStamped, 'object_polygon', self._on_polygon, in_qos)
+        # ~/plan plans its own shape in its callback, so it never waits behind the queue;
+        # its own group keeps it apart from the subscriptions under a multi-threaded
+        # executor (the default group is mutually exclusive).
+        self._service_group = MutuallyExclusiveCallbackGroup()
+        self._plan_srv = self.create_service(Trigger, '~/plan', self._on_plan,
+                                             callback_group=self._service_group)
 
     @property
     def config(self):
@@ -228,50 +185,45 @@ class GraspPlannerNode(Node):
     # -- parameters ------------------------------------------------------------------------
 
     def _declare_parameters(self, default_config):
+        """Declare every parameter of the schema, defaults from the default config file."""
         path = find_default_config() if default_config is None else default_config or ''
-        self.declare_parameter('default_config_file', path,
-                               _descriptors()['default_config_file'])
-        chosen = self.get_parameter('default_config_file').value
+        file_spec = SCHEMA['default_config_file']
+        self.declare_parameter(file_spec.name, path, file_spec.descriptor())
+        chosen = self.get_parameter(file_spec.name).value
         defaults = parameters_from_config(PlannerConfig())
         if chosen:
             # A bad default file is a start-up error: main() reports it on one line.
             values = read_parameter_file(chosen, self.get_name())
             defaults = parameters_from_config(config_from_parameters(values))
             self.get_logger().info(f'default parameters from {chosen}')
-        descriptors = _descriptors()
-        for name, value in defaults.items():
-            self.declare_parameter(name, value, descriptors[name])
+        for spec in PARAMETERS:
+            if spec.field:
+                self.declare_parameter(spec.name, defaults[spec.name], spec.descriptor())
 
     def _read_config(self):
-        values = {name: self.get_parameter(name).value
-                  for name in parameters_from_config(PlannerConfig())}
+        values = {name: self.get_parameter(name).value for name in PARAMETER_FIELDS}
         return config_from_parameters(values)
 
     def _validate_parameters(self, params):
         """
-        Accept unless one of our parameters breaks its rule.
+        Accept unless one of our parameters breaks its schema rule.
 
         Others (use_sim_time, ...) are not ours to judge, so they always pass here.
         """
-        updates = {p.name: p.value for p in params
-                   if p.name in parameters_from_config(self._config)}
         try:
-            config_from_parameters(updates, base=self._config)
+            config_from_parameters({p.name: p.value for p in params}, base=self._config)
         except GraspPlanningError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params):
-        names = parameters_from_config(self._config)
-        if not any(p.name in names for p in params):
+        if not any(p.name in PARAMETER_FIELDS for p in params):
             return
         old = self._config
         self._config = self._read_config()
         if old.publish_markers and not self._config.publish_markers:
             with self._publish_lock:
-                self._markers_pub.publish(MarkerArray(markers=[Marker(
-                    header=Header(frame_id=old.mesh_frame_id), ns='grasp',
-                    action=Marker.DELETEALL)]))
+                self._markers_pub.publish(clear_markers(Header(frame_id=old.mesh_frame_id)))
         self._submit(_REPLAN)
 
     # -- planning --------------------------------------------------------------------------
@@ -348,7 +300,6 @@ class GraspPlannerNode(Node):
         with self._lock:
             name, shape = self._mesh_cache
         if name != config.mesh_file:
-            from .shapes import load_shape
             shape = load_shape(config.mesh_file)
             with self._lock:
                 self._mesh_cache = (config.mesh_file, shape)
@@ -403,9 +354,7 @@ def main(args=None):
     status = 0
     try:
         node = GraspPlannerNode()
-        # Planning runs on the node's worker thread, so one executor thread suffices for the
-        # subscriptions, ~/plan and the parameter services (see GraspPlannerNode.__init__).
-        executor = SingleThreadedExecutor()
+        executor = create_executor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -15,14 +15,14 @@
 """
 The exact maximum circumscribing equilateral prism (paper section 5.2): one module a search.
 
-:mod:`.solver` normalises the points and runs the searches that :mod:`.choice` picks;
-:mod:`.closed_forms` holds the closed forms they share (compiled once, in ``_closed_forms``).
+:mod:`.solver` normalises the points and runs the searches that :mod:`.choice` picks, one
+module each (:mod:`.enumeration`, :mod:`.ascent`, :mod:`.band`, :mod:`.pruned`,
+:mod:`.boxes`), each over its compiled kernel (``_<search>.pyx``); the closed forms they
+share are written once, in ``_closed_forms.pxd``.
 """
 
-from .solver import (MAX_THREADS, PrismSolution, THREADS_ENV, default_threads,
-                     max_circumscribing_prism, prism_enumeration, procrustes_value,
-                     search_threads, thread_bytes, warm_up)
+from .solver import (default_threads, max_circumscribing_prism, MAX_THREADS,
+                     prism_enumeration, PrismSolution, procrustes_value, THREADS_ENV)
 
 __all__ = ['MAX_THREADS', 'PrismSolution', 'THREADS_ENV', 'default_threads',
-           'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value', 'search_threads',
-           'thread_bytes', 'warm_up']
+           'max_circumscribing_prism', 'prism_enumeration', 'procrustes_value']

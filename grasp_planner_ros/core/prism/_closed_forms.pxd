@@ -12,6 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
+# cython: cdivision=True
+# (Directives of the .pyx files do not reach these inline functions: without it every
+# division would check for zero under the GIL, and the loops over them would not vectorise.)
 """
 The closed forms the 3-D searches share, each written once (``cimport`` them, never paste).
 
@@ -25,7 +28,7 @@ over them run without the GIL and inline.
 """
 
 from libc.float cimport DBL_MIN
-from libc.math cimport cos, fmax, sin, sqrt
+from libc.math cimport cos, sin, sqrt
 
 cdef extern from *:
     """
@@ -34,6 +37,12 @@ cdef extern from *:
     double GP_SQRT3
 
 
+
+
+cdef inline double positive(double x) noexcept nogil:
+    """Return max(x, 0) as a select (libm's fmax is a call unless math is finite-only, and
+    a call stops a loop from vectorising)."""
+    return x if x > 0.0 else 0.0
 
 
 cdef inline double procrustes_sq(double m1x, double m1y, double m1z,
@@ -107,7 +116,7 @@ cdef inline PairTerms pair_terms(double xi, double yi, double zi,
     cdef double cz = m1x * m2y - m1y * m2x
     cdef double rd = sqrt(cx * cx + cy * cy + cz * cz)
     cdef double big = sqrt(tr + 2.0 * rd)
-    cdef double s1 = 0.5 * (big + sqrt(fmax(tr - 2.0 * rd, 0.0)))
+    cdef double s1 = 0.5 * (big + sqrt(positive(tr - 2.0 * rd)))
     cdef bint ok = rd * big > DBL_MIN     # 1 / (rd big) stays finite
     cdef double f = 1.0 / (rd * big) if ok else 0.0
     cdef double y0 = f * ((g22 + rd) * ex - g12 * ey)
@@ -128,7 +137,7 @@ cdef inline double cap_max(double su, double w2, double cd, double sd) noexcept 
     Branch-free (both forms computed, one selected), so loops over it vectorise.
     """
     cdef bint inside = (su >= 0.0) & (su * su >= w2 * cd * cd)
-    cdef double r = sqrt(w2 if inside else fmax(w2 - su * su, 0.0))
+    cdef double r = sqrt(w2 if inside else positive(w2 - su * su))
     return r if inside else su * cd + r * sd
 
 

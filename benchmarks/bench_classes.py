@@ -1,0 +1,203 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Benchmark the whole 3-D plan on generated shape classes against scipy's hull (issue 12).
+
+Run ``.venv/bin/python benchmarks/bench_classes.py [--out PATH] [--match TEXT]``; prints a
+Markdown table and writes it to ``docs/bench_classes.md`` (or ``--out``).  The rows are
+:func:`grasp_planner_ros.core.solids.shape_classes`.  The package benchmarked is the one
+the interpreter imports (its venv's install), so another checkout's venv can run this same
+script; the generators then come from this file's tree if that package has none.
+"""
+
+import argparse
+import datetime
+import importlib.util
+import os
+from pathlib import Path
+import platform
+import statistics
+import subprocess
+import time
+
+import grasp_planner_ros
+from grasp_planner_ros import plan_grasp
+import numpy as np
+from scipy.spatial import ConvexHull
+
+try:
+    from grasp_planner_ros.core.prism import solver as spatial
+except ImportError:                          # the layout before grasp_planner_ros/core
+    from grasp_planner_ros import spatial
+try:
+    from grasp_planner_ros.core import solids
+except ImportError:                          # a package without the generators: this tree's
+    _SOLIDS = Path(__file__).resolve().parents[1] / 'grasp_planner_ros' / 'core' / 'solids.py'
+    _SPEC = importlib.util.spec_from_file_location('solids', _SOLIDS)
+    solids = importlib.util.module_from_spec(_SPEC)
+    _SPEC.loader.exec_module(solids)
+try:
+    from grasp_planner_ros.core.tolerances import REL_BOUND_ROUNDING
+except ImportError:
+    from grasp_planner_ros.tolerances import REL_BOUND_ROUNDING
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET = 3.0                # plan at most this many times the hull
+ROW_BUDGET_S = 4.0          # timed seconds per row, about, before the repeats are capped
+MAX_REPEATS = 21
+MIN_REPEATS = 3
+
+
+def _interleaved_ms(fns, repeats):
+    """Return the median ms of each function, timed in alternation (same machine load)."""
+    times = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, out in zip(fns, times):
+            t = time.perf_counter()
+            fn()
+            out.append(1e3 * (time.perf_counter() - t))
+    return [statistics.median(t) for t in times]
+
+
+def _plan(pts):
+    return plan_grasp(pts, fingers=3)
+
+
+def _one_thread_plan(pts):
+    """Plan with the search in one thread (the environment override of the default)."""
+    saved = os.environ.get(spatial.THREADS_ENV)
+    os.environ[spatial.THREADS_ENV] = '1'
+    try:
+        return _plan(pts)
+    finally:
+        if saved is None:
+            del os.environ[spatial.THREADS_ENV]
+        else:
+            os.environ[spatial.THREADS_ENV] = saved
+
+
+def _row(name, size, pts, max_repeats):
+    """Return (Markdown row, plan/hull, gap) of one shape, after one untimed call of each."""
+    hull = ConvexHull(pts)
+    hv = pts[hull.vertices]
+    t = time.perf_counter()
+    sol = spatial.max_circumscribing_prism(hv, distinct=True, spare_bytes=pts.nbytes)
+    solve_s = time.perf_counter() - t
+    gap = (sol.upper_bound - sol.outer_side) / sol.outer_side
+    t = time.perf_counter()
+    _plan(pts)
+    _one_thread_plan(pts)
+    ConvexHull(pts)
+    once = time.perf_counter() - t + solve_s
+    repeats = max(MIN_REPEATS, min(max_repeats, int(ROW_BUDGET_S / max(once, 1e-6))))
+    hull_ms, solve_ms, plan_ms, plan1_ms = _interleaved_ms(
+        (lambda: ConvexHull(pts),
+         lambda: spatial.max_circumscribing_prism(hv, distinct=True, spare_bytes=pts.nbytes),
+         lambda: _plan(pts), lambda: _one_thread_plan(pts)), repeats)
+    ratio = plan_ms / hull_ms
+    line = (f'| {name} | {size} | {len(pts)} | {len(hv)} | {hull_ms:.2f} | {solve_ms:.2f} | '
+            f'{plan_ms:.2f} | {sol.search} | {ratio:.2f} | {plan1_ms / hull_ms:.2f} | '
+            f'{gap:.1e} | {repeats} |')
+    return line, ratio, gap
+
+
+def _machine():
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as stream:
+            names = [ln.split(':', 1)[1].strip() for ln in stream if ln.startswith('model name')]
+        cpu = names[0] if names else cpu
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count()
+    return f'{cpu}, {cores} usable cores, Python {platform.python_version()}'
+
+
+def _load():
+    return f'{os.getloadavg()[0]:.2f}' if hasattr(os, 'getloadavg') else 'unknown'
+
+
+def _source():
+    """Return where the benchmarked package lives, with its git commit when it has one."""
+    where = Path(grasp_planner_ros.__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(['git', '-C', str(where), 'rev-parse', '--short', 'HEAD'],
+                                capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(['git', '-C', str(where), 'status', '--porcelain', '-uno'],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit, dirty = '', ''
+    if commit:
+        return f'`{where}` at {commit}' + (' with uncommitted changes' if dirty else '')
+    return f'`{where}`'
+
+
+def main(argv=None):
+    """Print the benchmark table and write it to docs/bench_classes.md (or --out)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--out', type=Path, default=ROOT / 'docs' / 'bench_classes.md')
+    parser.add_argument('--match', default='', help='only rows whose class contains this')
+    parser.add_argument('--max-repeats', type=int, default=MAX_REPEATS)
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    spatial.max_circumscribing_prism(np.eye(4)[:, :3] + 0.1)   # first call (imports): untimed
+    warm_s = time.perf_counter() - t0
+    today = datetime.date.today().isoformat()
+    lines = [
+        '# 3-D plan on generated shape classes (issue 12)',
+        '',
+        f'{today}; {_machine()}; package {_source()};',
+        f'numpy {np.__version__}; solver warm-up {warm_s:.1f} s (untimed); load average at'
+        f' the start {_load()} (other work on the machine slows both columns alike).',
+        '',
+        "Columns: class and size (points, or the mesh's sections) from",
+        '`grasp_planner_ros.core.solids.shape_classes()`; n = points; hull vertices = scipy',
+        '`ConvexHull(points).vertices`; ConvexHull ms and plan ms = medians of `ConvexHull` and',
+        'of the whole `plan_grasp(points, fingers=3)`, timed in alternation after one untimed',
+        'call; solver ms = `max_circumscribing_prism(hull vertices, distinct=True,',
+        "spare_bytes=points.nbytes)` alone (the rest of plan ms is the planner's own hull,",
+        "quality measures and checks); search = that solution's `search`, the search that",
+        'finished (enumeration, band, pruned, boxes); plan/hull = plan ms / ConvexHull ms;',
+        f'plan/hull (1 thread) = the same with `{spatial.THREADS_ENV}=1`; gap =',
+        '(upper_bound - outer_side) / outer_side of that solution (certified exact at the',
+        f'rounding slack, {REL_BOUND_ROUNDING:.0e}; larger means the work budget stopped the',
+        'search); repeats = timed repeats (fewer for slow rows).',
+        '',
+        '| class | size | n | hull vertices | ConvexHull ms | solver ms | plan ms | search |'
+        ' plan/hull | plan/hull (1 thread) | gap | repeats |',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|',
+    ]
+    print('\n'.join(lines), flush=True)
+    rows, slow, open_gap = [], [], []
+    for name, size, pts in solids.shape_classes():
+        if args.match not in name:
+            continue
+        line, ratio, gap = _row(name, size, pts, args.max_repeats)
+        rows.append(line)
+        print(line, flush=True)
+        if ratio > TARGET:
+            slow.append(f'- {name}, {size}: {ratio:.2f}x')
+        if gap > 2.0 * REL_BOUND_ROUNDING:
+            open_gap.append(f'- {name}, {size}: gap {gap:.1e}')
+    tail = ['', f'Rows over {TARGET:g}x the hull: {len(slow)} of {len(rows)}.', ''] + slow
+    tail += ['', f'Rows not certified at the rounding slack: {len(open_gap)}.', ''] + open_gap
+    tail += ['', f'Whole run {time.perf_counter() - t0:.0f} s; load average at the end {_load()}.']
+    print('\n'.join(tail), flush=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text('\n'.join(lines + rows + tail) + '\n')
+
+
+if __name__ == '__main__':
+    main()
