@@ -18,12 +18,19 @@ Independent brute-force oracles and shape generators for the tests.
 The oracles share no code with the solvers: the chord is the largest of all pairwise
 distances; the triangle is the maximum over all ordered vertex triples of the closed form
 (2 / sqrt 3) |z_a + z_b w + z_c w^2|, w = exp(-2 pi i / 3), which is the best rotation of an
-equilateral frame for fixed contacts (exchange of maxima, see DESIGN_NOTES).
+equilateral frame for fixed contacts (exchange of maxima, see DESIGN_NOTES); the prism is
+the maximum over all multisets of three vertices of the sum of the singular values of
+M = sum_k v_k e_k^T, from numpy's SVD (the 3-D exchange of maxima).
 """
 
 import numpy as np
 
-__all__ = ['chord_oracle', 'triangle_oracle', 'random_convex', 'random_star']
+__all__ = ['chord_oracle', 'prism_oracle', 'triangle_oracle', 'random_convex',
+           'random_star']
+
+#: Face normals' in-plane parts e_k = (cos 2 pi k / 3, sin 2 pi k / 3), (3, 2).
+_E2 = np.array([[np.cos(2.0 * np.pi * k / 3.0), np.sin(2.0 * np.pi * k / 3.0)]
+                for k in range(3)])
 
 
 def chord_oracle(points):
@@ -44,6 +51,32 @@ def triangle_oracle(points):
         s = z[a] + z[:, None] * w + z[None, :] * w * w
         best = max(best, float(np.abs(s).max()))
     return 2.0 / np.sqrt(3.0) * best
+
+
+def prism_oracle(points, chunk=1 << 16):
+    """
+    Return (outer side, (3,) triple) of the largest circumscribing equilateral prism.
+
+    Every multiset i <= j <= k of *points* ((n, 3)) is scored by numpy's SVD of
+    M = v_i e_0^T + v_j e_1^T + v_k e_2^T (the best frame for fixed contacts is worth
+    sigma_1 + sigma_2), in chunks of about ``chunk`` matrices: O(n^3), for small hulls.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    p = p - p.mean(axis=0)
+    h = len(p)
+    ii, jj = np.triu_indices(h)
+    best, best_t = -1.0, None
+    pairs_per = max(1, chunk // h)
+    for lo in range(0, len(ii), pairs_per):
+        a, b = ii[lo:lo + pairs_per], jj[lo:lo + pairs_per]
+        r, c = np.nonzero(np.arange(h)[None, :] >= b[:, None])      # k >= j only
+        m = (p[a[r], :, None] * _E2[0] + p[b[r], :, None] * _E2[1]
+             + p[c, :, None] * _E2[2])
+        sums = np.linalg.svd(m, compute_uv=False).sum(axis=-1)
+        top = int(np.argmax(sums))
+        if sums[top] > best:
+            best, best_t = float(sums[top]), np.array([a[r[top]], b[r[top]], c[top]])
+    return 2.0 / np.sqrt(3.0) * best, best_t
 
 
 def random_convex(rng, count):

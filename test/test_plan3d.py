@@ -22,7 +22,9 @@ import sys
 
 from grasp_planner_ros import (DegenerateShapeError, InvalidParameterError, InvalidShapeError,
                                plan_grasp, ShapeLoadError)
-from grasp_planner_ros.core.prism import solver as spatial
+from grasp_planner_ros.core import prism
+from grasp_planner_ros.core.prism import boxes
+from grasp_planner_ros.core.prism.choice import search_threads
 from grasp_planner_ros.core.shapes import load_shape
 import numpy as np
 from oracles import triangle_oracle
@@ -217,16 +219,17 @@ def test_real_meshes_through_the_cli():
 
 
 def test_second_thread_only_within_the_input_size(monkeypatch):
-    # A second search thread brings its own work space (spatial.search_threads): the
+    # A second search thread brings its own work space (choice.search_threads): the
     # planner lets the solver spend it only while it is within the input's size.
     seen = []
-    real = spatial.max_circumscribing_prism
+    real = prism.max_circumscribing_prism
 
     def spy(points, distinct=False, threads=None, spare_bytes=None):
         seen.append((len(points), spare_bytes))
         return real(points, distinct=distinct, threads=threads, spare_bytes=spare_bytes)
 
-    monkeypatch.setattr(spatial, 'max_circumscribing_prism', spy)
+    # The planner imports the solver from the prism package when it plans a solid.
+    monkeypatch.setattr(prism, 'max_circumscribing_prism', spy)
     rng = np.random.default_rng(3)
     sphere = rng.normal(size=(1000, 3))
     sphere /= np.linalg.norm(sphere, axis=1, keepdims=True)
@@ -235,14 +238,15 @@ def test_second_thread_only_within_the_input_size(monkeypatch):
     # All on the hull: the boxes and the pruned enumeration would search in one thread,
     # the band search (a few dozen bytes a thread) in two.
     expected = {'band': 2, 'pruned': 1, 'boxes': 1}
-    assert spatial.search_threads(2, 1000, sphere.nbytes) == expected
-    assert spatial.thread_bytes(1000) > sphere.nbytes
+    assert search_threads(2, 1000, boxes.thread_bytes(1000), sphere.nbytes) == expected
+    assert boxes.thread_bytes(1000) > sphere.nbytes
     inside = rng.normal(size=(20000, 3))
     inside *= 0.5 / np.linalg.norm(inside, axis=1, keepdims=True).max()
     solid = np.concatenate([sphere[:300], inside])
     result = plan_grasp(solid, fingers=3)
     assert seen[-1] == (300, solid.nbytes)
-    assert spatial.search_threads(2, 300, solid.nbytes) == dict.fromkeys(expected, 2)
-    assert spatial.search_threads(2, 300, 0) == {'band': 2, 'pruned': 1, 'boxes': 1}
+    assert search_threads(2, 300, boxes.thread_bytes(300), solid.nbytes) == \
+        dict.fromkeys(expected, 2)
+    assert search_threads(2, 300, boxes.thread_bytes(300), 0) == expected
     alone = real(sphere[:300], threads=1)
     assert result.outer_side == pytest.approx(alone.outer_side, rel=1e-9)

@@ -28,7 +28,7 @@ import sys
 import threading
 
 from rosbags import rosbag2
-from ruamel.yaml import YAML
+import yaml
 
 from ..core.errors import ShapeLoadError
 
@@ -91,7 +91,7 @@ def _bag_storage(path):
     if not meta.is_file():
         raise BagError(f'{path}: not a bag, no metadata.yaml')
     try:
-        info = YAML(typ='safe').load(meta.read_text())
+        info = yaml.safe_load(meta.read_text())
         storage = info['rosbag2_bagfile_information']['storage_identifier']
     except Exception as exc:  # noqa: B902 - any parse failure means corrupt metadata
         raise BagError(f'{meta}: corrupt bag metadata ({one_line(exc)})') from None

@@ -63,6 +63,7 @@ __all__ = [
     'read_parameter_file',
     'add_parameter_options',
     'config_from_options',
+    'parameter_table',
 ]
 
 PACKAGE_NAME = 'grasp_planner_ros'
@@ -470,3 +471,30 @@ def config_from_options(args, base=None):
     values = {spec.name: getattr(args, spec.name) for spec in PARAMETERS
               if spec.option and getattr(args, spec.name, None) is not None}
     return config_from_parameters(values, base)
+
+
+def _range_text(spec):
+    """Return a parameter's rule in words: its choices, range and extra rule."""
+    parts = []
+    if spec.choices is not None:
+        parts.append(' or '.join(f'`{c}`' for c in spec.choices))
+    if spec.minimum is not None and spec.maximum is not None:
+        parts.append(f'{spec.minimum:g} to {spec.maximum:g}')
+    elif spec.minimum is not None:
+        parts.append(f'>= {spec.minimum:g}')
+    if spec.rule_text:
+        parts.append(spec.rule_text)
+    return '; '.join(parts) or 'any'
+
+
+def parameter_table():
+    """Return the Markdown table of every parameter (docs/node.md holds it verbatim)."""
+    rows = ['| parameter | type | default | rule | read-only | description |',
+            '|---|---|---|---|---|---|']
+    for spec in PARAMETERS:
+        default = repr(spec.default) if spec.kind is str else str(spec.default).lower() \
+            if spec.kind is bool else f'{spec.default:g}'
+        rows.append(f'| `{spec.name}` | {spec.kind.__name__} | `{default}` | '
+                    f'{_range_text(spec)} | {"yes" if spec.read_only else "no"} | '
+                    f'{spec.description} |')
+    return '\n'.join(rows) + '\n'

@@ -140,14 +140,20 @@ class Step(NamedTuple):
     budget: float
 
 
-def band_limit(h, rival, tuning=DEFAULT_TUNING):
+def band_limit(features, tuning=DEFAULT_TUNING):
     """
-    Return the most work the band search may be predicted to take on an h-vertex hull.
+    Return the most work the band search may be predicted to take on a hull.
 
-    It is ``band_work_per_vertex`` h max(1, sqrt(h / 1e4)), and less than ``rival`` (the
-    pruned enumeration's prediction, inf when it has none).
+    It is ``band_work_per_vertex`` h max(1, sqrt(h / 1e4)), and less than the pruned
+    enumeration's prediction when that is within its own limit (the search that would run
+    otherwise).
     """
-    return min(tuning.band_work_per_vertex * h * max(1.0, math.sqrt(h / 1e4)), rival)
+    h = features.h
+    limit = tuning.band_work_per_vertex * h * max(1.0, math.sqrt(h / 1e4))
+    if features.pruned_predicted is not None \
+            and features.pruned_predicted <= _pruned_limit(features, tuning):
+        limit = min(limit, features.pruned_predicted)
+    return limit
 
 
 def _pruned_limit(features, tuning):
@@ -169,10 +175,8 @@ def choose(features, tuning=DEFAULT_TUNING) -> Tuple[Step, ...]:
     if h <= tuning.enum_max:
         return (Step('enumeration', math.inf),)
     steps = []
-    rival = math.inf if features.pruned_predicted is None else features.pruned_predicted
     if features.band_predicted is not None:
-        limit = band_limit(h, rival, tuning)
-        if features.band_predicted <= limit:
+        if features.band_predicted <= band_limit(features, tuning):
             per_vertex = tuning.band_work_per_vertex * h
             steps.append(Step('band', tuning.overrun * max(features.band_predicted,
                                                            per_vertex)))

@@ -122,7 +122,7 @@ def _measure(cols, sqn, climb, best, tuning):
     if round_hull is None:
         return features, pruned_plan, None
     centre, least = round_hull
-    limit = band_limit(h, pruned_plan.predicted, tuning)
+    limit = band_limit(features, tuning)
     if not least <= limit:
         return features, pruned_plan, None
     pruned_plan = None

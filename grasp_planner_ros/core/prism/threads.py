@@ -68,12 +68,15 @@ def in_threads(fn, args):
 
 
 def _thread_pool(workers):
-    """Return the shared worker pool (created on first use, grown when more are needed)."""
+    """
+    Return the shared worker pool (created on first use, replaced by a larger one as needed).
+
+    A replaced pool is not shut down: a caller may hold it and not yet have submitted its
+    work.  Its idle threads end once nothing refers to it.
+    """
     global _POOL
     with _POOL_LOCK:
         if _POOL is None or _POOL[0] < workers:
-            if _POOL is not None:
-                _POOL[1].shutdown(wait=False)
             _POOL = (workers, ThreadPoolExecutor(max_workers=workers,
                                                  thread_name_prefix='grasp_prism'))
         return _POOL[1]
