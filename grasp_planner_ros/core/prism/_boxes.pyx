@@ -771,8 +771,6 @@ ctypedef struct Search:
     double best
     long long* best_t
     double work             # vertex-face tests and candidate triples
-    double boxes            # child boxes evaluated
-    double resolved         # candidate triples scored
 
 
 cdef inline double _floor(const Search* S) noexcept nogil:
@@ -841,7 +839,6 @@ cdef void _close_by_triples(Search* S, const Box* b, const Py_ssize_t* offs,
     S.best = _resolve(&S.v, idx, b.cnt, b.u, b.t, cap, S.slack, S.w.s, S.w.stride, S.best,
                       S.best_t, &scored)
     S.work += <double>(b.cnt[0] + b.cnt[0] * b.cnt[1]) + scored
-    S.resolved += scored
 
 
 cdef int _child(Search* S, const Lists* parent, double cx, double cy, double cz,
@@ -864,7 +861,6 @@ cdef int _child(Search* S, const Lists* parent, double cx, double cy, double cz,
     bound = _evaluate_box(&S.v, parent, &S.w, frame, cap, S.slack, _floor(S), S.pool,
                           S.pool_size, write[0], &b)
     S.work += <double>(parent.cnt[0] + parent.cnt[1] + parent.cnt[2])
-    S.boxes += 1.0
     if bound < 0.0:
         return _FULL
     if _closed(S, bound):
@@ -1284,19 +1280,18 @@ def branch_and_bound(const double[:, ::1] cols, const double[::1] sqn,
     :func:`evaluate_root`; ``scratch`` (3, >= h) float64, ``flags`` (>= 3 m) uint8 (or
     bool), ``gbuf`` (4, g) float64 (a parent's lists up to g entries in all are gathered
     there once for its children; larger ones are read through their indices), ``caps``
-    (>= g,) float64 and ``root_bounds`` (m,) float64 are work space.  ``result`` (4,) float64 receives the work done
-    (vertex-face tests and candidate triples) and, when the budget stops the search
-    (status BUDGET) or the pool or stack is full (POOL_FULL, then 3, the trivial bound),
-    the largest bound of the boxes left open (the best value when DONE); the numbers of
-    child boxes evaluated and of candidate triples resolved are added to result[2] and
-    result[3].  Releases the GIL.
+    (>= g,) float64 and ``root_bounds`` (m,) float64 are work space.  ``result`` (2,)
+    float64 receives the work done (vertex-face tests and candidate triples) and, when the
+    budget stops the search (status BUDGET) or the pool or stack is full (POOL_FULL, then
+    3, the trivial bound), the largest bound of the boxes left open (the best value when
+    DONE).  Releases the GIL.
     """
     cdef Py_ssize_t m = roots.shape[0]
     if (roots.shape[1] != 3 or root_frames.shape[0] != m or root_frames.shape[1] != 3
-            or root_frames.shape[2] != 3 or root_bounds.shape[0] < m or result.shape[0] < 4
+            or root_frames.shape[2] != 3 or root_bounds.shape[0] < m or result.shape[0] < 2
             or best_t.shape[0] < 3):
         raise ValueError('branch_and_bound: need roots (m, 3), root_frames (m, 3, 3), '
-                         'root_bounds (>= m,), result (4,) and best_t (3,)')
+                         'root_bounds (>= m,), result (2,) and best_t (3,)')
     cdef Search S = _search_state(cols, sqn, clusters, d3, pool, fstack, istack, scratch,
                                   flags, gbuf, caps)
     S.domain_min = domain_min
@@ -1306,8 +1301,6 @@ def branch_and_bound(const double[:, ::1] cols, const double[::1] sqn,
     S.budget = budget
     S.best = best
     S.best_t = &best_t[0]
-    S.boxes = result[2]
-    S.resolved = result[3]
     cdef double open_bound = 0.0
     cdef int status = _DONE
     if m > 0:
@@ -1318,6 +1311,4 @@ def branch_and_bound(const double[:, ::1] cols, const double[::1] sqn,
         open_bound = best
     result[0] = S.work
     result[1] = open_bound
-    result[2] = S.boxes
-    result[3] = S.resolved
     return status, S.best

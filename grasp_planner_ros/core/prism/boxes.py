@@ -146,7 +146,7 @@ def branch_and_bound(cols, sqn, clusters, first, step, best, best_t, budget):
     gbuf = np.empty((4, min(h, GATHER_MAX)))
     caps = np.empty(gbuf.shape[1])
     root_bounds = np.empty(len(roots))
-    result = np.zeros(4)
+    result = np.zeros(2)
     while True:
         pool = np.empty(pool_size, dtype=INDEX)
         status, best = _boxes.branch_and_bound(
