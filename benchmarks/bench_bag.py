@@ -26,7 +26,7 @@ of
 
 The target is that bag reading and writing add at most 10 % to the node's code.  Each timing
 is the best of ``--repeats`` passes, interleaved so a busy machine slows all alike.  Writes
-``benchmarks/results_bag.md``.  Usage: ``python benchmarks/bench_bag.py [--quick]``.
+``docs/bench_bag.md``.  Usage: ``python benchmarks/bench_bag.py [--quick]``.
 """
 
 import argparse
@@ -59,7 +59,7 @@ from shape_msgs.msg import Mesh  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 
 ROCKER = os.path.join(HERE, '..', '..', 'shared', 'meshes', 'rocker-arm.obj')
-RESULTS = os.path.join(HERE, 'results_bag.md')
+RESULTS = os.path.join(HERE, '..', 'docs', 'bench_bag.md')
 START_NS = 1_700_000_000_000_000_000
 STEP_NS = 100_000_000
 #: Allowed slowdown of ``plan_bag`` against plan_from_message alone.

@@ -18,7 +18,7 @@ End-to-end latency and sustained rate of the grasp_planner node over real DDS.
 Starts the installed ``grasp_planner`` and a plain rclpy echo node (this script with
 ``--echo``) as subprocesses, publishes shapes from this process and times the round trip:
 shape published -> PoseArray (or echoed shape) received.  Writes
-``benchmarks/results_node.md``.  Usage: ``python benchmarks/bench_node.py [--quick]``.
+``docs/bench_node.md``.  Usage: ``python benchmarks/bench_node.py [--quick]``.
 """
 
 import argparse
@@ -211,7 +211,7 @@ def _sustained(client, seconds, rate, points):
 
 
 def main(argv=None):
-    """Run the benchmark and write results_node.md."""
+    """Run the benchmark and write docs/bench_node.md."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--echo', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--quick', action='store_true', help='10 messages, 5 s stream')
@@ -315,7 +315,7 @@ def _write(rows, sustained, notes):
         f'{total - received} lost.',
     ]
     lines += [''] + [f'Note: {n}' for n in notes] if notes else []
-    path = os.path.join(HERE, 'results_node.md')
+    path = os.path.join(HERE, '..', 'docs', 'bench_node.md')
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
     print('\n'.join(lines))

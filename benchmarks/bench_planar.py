@@ -16,7 +16,7 @@
 Benchmark of the planar core: plan time against the convex hull and brute force.
 
 Run: ``.venv/bin/python benchmarks/bench_planar.py [--quick]``.  Prints a Markdown table and
-writes it to benchmarks/results_planar.md.  Medians over repeats, all measured in one run.
+writes it to docs/bench_planar.md.  Medians over repeats, all measured in one run.
 
 Columns: scipy ConvexHull alone; the whole ``plan_grasp`` (validation, centring, hull,
 solver, Q1/Q2) for two and three fingers; the brute-force oracles: all pairs of the input
@@ -138,7 +138,8 @@ def main():
             f'| {_fmt(r[11], r[12])} | {r[13]:,.0f}x | {r[14]:.1f} |')
     table = '\n'.join(lines)
     print(table)
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'results_planar.md')
+    out = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'docs',
+                       'bench_planar.md')
     with open(out, 'w', encoding='utf-8') as handle:
         handle.write(table + '\n')
 

@@ -16,7 +16,7 @@
 Benchmark the exact 3-D prism solver against scipy's hull and the O(h^3) enumeration.
 
 Run ``.venv/bin/python benchmarks/bench_spatial.py``; prints a Markdown table and writes it to
-``benchmarks/results_spatial.md``.
+``docs/bench_spatial.md``.
 """
 
 import os
@@ -120,7 +120,7 @@ def _row(name, pts, repeats):
 
 
 def main():
-    """Print the benchmark table and write it to benchmarks/results_spatial.md."""
+    """Print the benchmark table and write it to docs/bench_spatial.md."""
     plan_note = ('full plan = `plan_grasp(points, fingers=3)`' if plan_grasp is not None
                  else 'plan_grasp not importable: "plan" = scipy hull + solver')
     lines = [
@@ -153,7 +153,7 @@ def main():
         for name, pts in (('sphere', sphere), ('gaussian', gauss)):
             rows.append(_row(name, pts, repeats))
             print(rows[-1], flush=True)
-    out = ROOT / 'benchmarks' / 'results_spatial.md'
+    out = ROOT / 'docs' / 'bench_spatial.md'
     out.write_text('\n'.join(lines + rows) + '\n')
 
 

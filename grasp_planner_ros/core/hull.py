@@ -28,8 +28,14 @@ from scipy.spatial import ConvexHull, QhullError
 
 __all__ = ['extreme_directions', 'prefilter', 'hull_vertices']
 
-#: Rows per chunk of the inside test; bounds its temporary memory to a few megabytes.
+#: Rows per chunk of the extremes pass; bounds its temporary memory to a few megabytes.
 _CHUNK_ROWS = 1 << 15
+#: Largest m n k of one matrix product here: OpenBLAS runs smaller products in the calling
+#: thread (its GEMM_MULTITHREAD_THRESHOLD, 4 x 65536).  Larger ones it shares out to every
+#: core, which collapses when another process or the 3-D search keeps a core busy (a 1e5-
+#: point plan measured 20 ms alone, 600 ms beside a busy core); the chunked products keep
+#: the same speed on an idle machine.
+_SERIAL_PRODUCT = 1 << 18
 
 #: Inputs smaller than this skip the pre-filter: qhull alone is faster (2-D, 3-D).
 _MIN_FILTER = {2: 256, 3: 16384}
@@ -89,8 +95,9 @@ def prefilter(local, radius):
     best_lo = np.full(len(dirs), np.inf)
     arg_hi = np.zeros(len(dirs), dtype=np.intp)
     arg_lo = np.zeros(len(dirs), dtype=np.intp)
-    for lo in range(0, n, _CHUNK_ROWS):
-        proj = dirs @ local[lo:lo + _CHUNK_ROWS].T
+    step = _serial_rows(len(dirs), dim, _CHUNK_ROWS)
+    for lo in range(0, n, step):
+        proj = dirs @ local[lo:lo + step].T
         i_hi = proj.argmax(axis=1)
         i_lo = proj.argmin(axis=1)
         cols = np.arange(len(dirs))
@@ -107,13 +114,19 @@ def prefilter(local, radius):
     normals, offsets = planes
     keep = np.empty(n, dtype=bool)
     # Rows per block so that a (facets, rows) block is at most the size of the input.
-    rows = max(_MIN_FILTER[2], min(_CHUNK_ROWS, (n * dim) // len(normals)))
+    rows = _serial_rows(len(normals), dim, max(_MIN_FILTER[2],
+                                              min(_CHUNK_ROWS, (n * dim) // len(normals))))
     for lo in range(0, n, rows):
         block = normals @ local[lo:lo + rows].T     # (facets, rows)
         block += offsets[:, None]
         keep[lo:lo + rows] = block.max(axis=0) >= 0.0
     keep[idx] = True
     return local[keep]   # a copy of the survivors only: few, unless all are hull vertices
+
+
+def _serial_rows(count, dim, rows):
+    """Return at most *rows* rows per product with *count* directions (see _SERIAL_PRODUCT)."""
+    return max(1, min(rows, _SERIAL_PRODUCT // (count * dim)))
 
 
 def _inner_planes(points, extremes, radius):
@@ -137,9 +150,9 @@ def _kept_fraction(points, normals, offsets):
         for normal, offset in zip(normals[1:], offsets[1:]):
             np.maximum(top, points @ normal + offset, out=top)
     else:
-        block = normals @ points.T                      # (facets, rows): 3-D inputs are large
-        block += offsets[:, None]
-        top = block.max(axis=0)
+        step = _serial_rows(len(normals), points.shape[1], len(points))
+        top = np.concatenate([(normals @ points[lo:lo + step].T + offsets[:, None]).max(axis=0)
+                              for lo in range(0, len(points), step)])
     return float(np.mean(top >= 0.0))
 
 
