@@ -114,8 +114,8 @@ def prefilter(local, radius):
     normals, offsets = planes
     keep = np.empty(n, dtype=bool)
     # Rows per block so that a (facets, rows) block is at most the size of the input.
-    rows = _serial_rows(len(normals), dim, max(_MIN_FILTER[2],
-                                              min(_CHUNK_ROWS, (n * dim) // len(normals))))
+    rows = max(_MIN_FILTER[2], min(_CHUNK_ROWS, (n * dim) // len(normals)))
+    rows = _serial_rows(len(normals), dim, rows)
     for lo in range(0, n, rows):
         block = normals @ local[lo:lo + rows].T     # (facets, rows)
         block += offsets[:, None]
