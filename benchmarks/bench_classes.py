@@ -153,13 +153,13 @@ def main(argv=None):
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     spatial.max_circumscribing_prism(np.eye(4)[:, :3] + 0.1)   # first call (imports): untimed
-    warm_s = time.perf_counter() - t0
+    first_s = time.perf_counter() - t0
     today = datetime.date.today().isoformat()
     lines = [
         '# 3-D plan on generated shape classes (issue 12)',
         '',
         f'{today}; {_machine()}; package {_source()};',
-        f'numpy {np.__version__}; solver warm-up {warm_s:.1f} s (untimed); load average at'
+        f'numpy {np.__version__}; first solve (imports) {first_s:.1f} s, untimed; load average at'
         f' the start {_load()} (other work on the machine slows both columns alike).',
         '',
         "Columns: class and size (points, or the mesh's sections) from",

@@ -61,9 +61,9 @@ DDS_TIMEOUT_S = 30.0
 #: imports (several seconds on a loaded two-core machine, more on a slow robot computer),
 #: and a failing wait costs only time, never a false pass.
 PROCESS_TIMEOUT_S = 120.0
-#: Longest wait for a node subprocess to come up and to publish its first 3-D plans: on top
-#: of the imports, the first solid plan in a fresh install location may still compile the
-#: 3-D kernels (numba, until the ahead-of-time build lands), which took a minute here.
+#: Longest wait for a node subprocess to come up and to publish its first 3-D plans: the
+#: imports, DDS discovery (seconds at random here) and the plans themselves, on a machine
+#: that may be 2-3x slower and shared.
 NODE_TIMEOUT_S = 240.0
 STORAGES = ('mcap', 'sqlite3')
 NOTES = '/notes'

@@ -28,8 +28,8 @@ PLANAR_KEYS = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals'
                'grip_center', 'category', 'q1', 'q2', 'force_closure', 'hull_vertices',
                'elapsed_ms'}
 #: Longest run of one CLI subprocess (s).  Generous, so the tests do not depend on a fast
-#: machine: each run pays the Python, numpy and scipy imports, and a 3-D plan in a fresh
-#: install location may compile the kernels (numba, until they are built ahead of time).
+#: machine: each run pays the Python, numpy, scipy and trimesh imports, on a machine that
+#: may be 2-3x slower and shared.
 TIMEOUT_S = 120.0
 
 

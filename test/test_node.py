@@ -321,6 +321,31 @@ def test_slow_plan_does_not_block_service_or_parameters(planner, monkeypatch):
     assert probe.wait_poses(51) is not None
 
 
+def test_unexpected_failure_neither_kills_the_worker_nor_the_service(planner, monkeypatch):
+    # Any exception in a plan (not only a bad shape) is logged and answered; the worker
+    # goes on planning the next message.
+    node, probe = planner
+    real = node_module.plan_from_message
+    calls = []
+
+    def flaky(msg, config, header=None):
+        calls.append(1)
+        if len(calls) <= 2:
+            raise RuntimeError('injected failure')
+        return real(msg, config, header)
+
+    monkeypatch.setattr(node_module, 'plan_from_message', flaky)
+    rng = np.random.default_rng(12)
+    probe.polygon_pub.publish(polygon_from_points(_polygon(rng), header('bad', 71)))
+    assert probe.wait_for(lambda: len(calls) >= 1), 'the worker never planned'
+    response = probe.plan()                         # the second failure: in the service
+    assert response is not None and not response.success
+    assert 'RuntimeError: injected failure' in response.message
+    probe.polygon_pub.publish(polygon_from_points(_polygon(rng), header('good', 72)))
+    assert probe.wait_poses(72) is not None
+    assert node._worker.is_alive()
+
+
 def test_mesh_file_parameter(planner, tmp_path):
     node, probe = planner
     path = tmp_path / 'box.obj'

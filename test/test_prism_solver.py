@@ -25,7 +25,7 @@ from grasp_planner_ros.core.errors import (
     DegenerateShapeError, InvalidParameterError, InvalidShapeError)
 from grasp_planner_ros.core.prism import (max_circumscribing_prism, PrismSolution, solver,
                                           threads)
-from grasp_planner_ros.core.prism.choice import DEFAULT_TUNING
+from grasp_planner_ros.core.prism.choice import DEFAULT_TUNING, Features
 from grasp_planner_ros.core.prism.enumeration import prism_enumeration
 from grasp_planner_ros.core.tolerances import REL_EXACT
 import numpy as np
@@ -76,10 +76,13 @@ def test_larger_hulls_every_search_matches_enumeration(seed):
     pts *= rng.uniform(0.3, 2.0, 3) * (1.0 + 0.05 * rng.normal(size=(len(pts), 1)))
     pts = hull(pts @ Rotation.random(random_state=seed).as_matrix().T)
     expected = prism_enumeration(pts)[0]
-    for tuning in (FORCE_BOXES, FORCE_PRUNED, pruned_with_budget(50.0),
-                   pruned_with_budget(3000.0, pruned_serial_work=1000.0)):
+    for tuning, searches in ((FORCE_BOXES, {'boxes'}), (FORCE_PRUNED, {'pruned'}),
+                             (pruned_with_budget(50.0), {'boxes'}),
+                             (pruned_with_budget(3000.0, pruned_serial_work=1000.0),
+                              {'pruned', 'boxes'})):
         for count in (1, 2):
-            side, upper, _, _ = solve_forced(pts, tuning, threads=count)
+            side, upper, _, search = solve_forced(pts, tuning, threads=count)
+            assert search in searches
             assert side == pytest.approx(expected, rel=REL_EXACT)
             assert upper - side <= REL_EXACT * side
 
@@ -463,6 +466,8 @@ def test_solve_follows_the_chosen_searches(monkeypatch):
 
     monkeypatch.setattr(solver, 'choose', spy)
     sol = max_circumscribing_prism(pts)
-    (features, steps), = seen
+    # First the size alone (is it small enough to enumerate?), then every feature.
+    (small, first), (features, steps) = seen
+    assert small == Features(400) and first[0].search != 'enumeration'
     assert features.h == 400 and features.band_predicted is not None
     assert sol.search == steps[0].search == 'band'

@@ -34,13 +34,12 @@ from functools import cached_property, partial
 import math
 from typing import Optional
 
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Point32, PolygonStamped, Pose, PoseArray, Quaternion
 import numpy as np
 from shape_msgs.msg import Mesh, MeshTriangle
 from std_msgs.msg import Header
 
-from .markers import grasp_markers
+from .markers import copy_header, grasp_markers
 from .params import PlannerConfig
 from ..core.errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
 from ..core.planner import plan_grasp
@@ -104,12 +103,6 @@ class PlanOutput:
     def markers(self):
         """Return the MarkerArray (built once, on first access)."""
         return self.marker_builder()
-
-
-def copy_header(header):
-    """Return a new ``std_msgs/Header`` with the frame and stamp of *header*."""
-    return Header(frame_id=header.frame_id,
-                  stamp=Time(sec=header.stamp.sec, nanosec=header.stamp.nanosec))
 
 
 def points_from_polygon(msg):

@@ -30,7 +30,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.tolerances import ANGLE_TOL
 
-__all__ = ['NAMESPACE', 'grasp_markers', 'clear_markers']
+__all__ = ['NAMESPACE', 'clear_markers', 'copy_header', 'grasp_markers']
 
 #: Marker namespace of every grasp marker.
 NAMESPACE = 'grasp'
@@ -54,7 +54,7 @@ _AUTO_SCALE = 0.25
 
 def clear_markers(header):
     """Return a MarkerArray holding one DELETEALL in the grasp namespace."""
-    return MarkerArray(markers=[Marker(header=_copy(header), ns=NAMESPACE,
+    return MarkerArray(markers=[Marker(header=copy_header(header), ns=NAMESPACE,
                                        action=Marker.DELETEALL)])
 
 
@@ -146,7 +146,8 @@ def _outer_triangle(contacts, rotations, center):
     return np.array(corners)
 
 
-def _copy(header):
+def copy_header(header):
+    """Return a new ``std_msgs/Header`` with the frame and stamp of *header*."""
     return Header(frame_id=header.frame_id,
                   stamp=Time(sec=header.stamp.sec, nanosec=header.stamp.nanosec))
 
@@ -160,6 +161,6 @@ def _point(p):
 
 
 def _marker(header, kind, ident, rgba):
-    return Marker(header=_copy(header), ns=NAMESPACE, id=ident, type=kind,
+    return Marker(header=copy_header(header), ns=NAMESPACE, id=ident, type=kind,
                   action=Marker.ADD, color=_color(rgba), lifetime=Duration(),
                   pose=Pose(orientation=Quaternion(w=1.0)))

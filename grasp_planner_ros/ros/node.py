@@ -277,6 +277,13 @@ class GraspPlannerNode(Node):
                 self._plan_and_publish(self._config, topic, msg, stamp)
             except GraspPlanningError as exc:
                 self.get_logger().warning(f'{topic}: bad shape, nothing published: {exc}')
+            except Exception as exc:  # noqa: B902 - the worker must outlive any failure
+                self._unexpected(f'{topic}: planning failed, nothing published', exc)
+
+    def _unexpected(self, what, exc):
+        """Log an unexpected exception in one line (type and message); the node goes on."""
+        if not self._stopping:
+            self.get_logger().error(f'{what}: {type(exc).__name__}: {exc}')
 
     def destroy_node(self):
         """Stop the worker thread, then destroy the node."""
@@ -331,6 +338,8 @@ class GraspPlannerNode(Node):
             self._plan_latest(config)
         except GraspPlanningError as exc:
             self.get_logger().warning(f're-plan of {source} failed, nothing published: {exc}')
+        except Exception as exc:  # noqa: B902 - the worker must outlive any failure
+            self._unexpected(f're-plan of {source} failed, nothing published', exc)
 
     def _on_plan(self, request, response):
         config = self._config
@@ -338,6 +347,11 @@ class GraspPlannerNode(Node):
             out = self._plan_latest(config)
         except GraspPlanningError as exc:
             response.success, response.message = False, str(exc)
+            return response
+        except Exception as exc:  # noqa: B902 - a failed reply, never a crashed process
+            self._unexpected('~/plan failed', exc)
+            response.success = False
+            response.message = f'planning failed: {type(exc).__name__}: {exc}'
             return response
         if out is None:
             response.success, response.message = False, _NO_SHAPE

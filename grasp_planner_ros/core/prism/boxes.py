@@ -134,7 +134,8 @@ def branch_and_bound(cols, sqn, clusters, first, step, best, best_t, budget):
     ``cols`` (3, h) and ``clusters`` as :func:`.ascent.clustered` returns them, ``sqn``
     (h,) the squared norms; ``best`` and ``best_t`` (3,) int64 a lower bound and its triple.
     Returns (complete, best, best_t, upper): ``upper`` is a certified bound on F (``best``
-    when complete).  The candidate pool doubles when it fills, up to its ceiling.
+    when complete).  The candidate pool doubles when it fills, up to its ceiling; every
+    attempt counts against the one ``budget``.
     """
     h = cols.shape[1]
     roots, root_frames = root_boxes(first, step)
@@ -147,14 +148,18 @@ def branch_and_bound(cols, sqn, clusters, first, step, best, best_t, budget):
     caps = np.empty(gbuf.shape[1])
     root_bounds = np.empty(len(roots))
     result = np.zeros(2)
+    spent = 0.0
     while True:
         pool = np.empty(pool_size, dtype=INDEX)
         status, best = _boxes.branch_and_bound(
             cols, sqn, clusters, roots, root_frames, math.pi / ROOT_GRID,
             symmetry_group(), DOMAIN_MIN_RADIUS, REL_BOUND_ROUNDING, RESOLVE_MAX_TRIPLES,
-            budget, best, best_t, pool, fstack, istack, work, flags, gbuf, caps, root_bounds,
-            result, REL_TINY_BOX)
-        if status != _boxes.POOL_FULL or pool_size >= POOL_MAX_PER_VERTEX * h + POOL_MIN:
+            budget - spent, best, best_t, pool, fstack, istack, work, flags, gbuf, caps,
+            root_bounds, result, REL_TINY_BOX)
+        # A retry starts over from the raised lower bound, with what is left of the budget.
+        spent += float(result[0])
+        if (status != _boxes.POOL_FULL or spent >= budget
+                or pool_size >= POOL_MAX_PER_VERTEX * h + POOL_MIN):
             break
         del pool
         pool_size *= 2

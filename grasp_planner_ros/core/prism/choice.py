@@ -167,9 +167,10 @@ def choose(features, tuning=DEFAULT_TUNING) -> Tuple[Step, ...]:
     Return the searches to run on a hull, in order, each with its work budget.
 
     Small hulls are enumerated.  Otherwise the band search comes first when it was
-    predicted within its limit (:func:`band_limit`), then the pruned enumeration when its
-    prediction is within its limit, each stopped after ``overrun`` times that limit; the
-    branch and bound always comes last, with its budget.
+    predicted within its limit (:func:`band_limit`), stopped after ``overrun`` times the
+    larger of its prediction and ``band_work_per_vertex`` h; then the pruned enumeration
+    when its prediction is within its limit, stopped after ``overrun`` times that limit;
+    the branch and bound always comes last, with its budget.
     """
     h = features.h
     if h <= tuning.enum_max:

@@ -141,7 +141,7 @@ def _solve(pts, tuning=DEFAULT_TUNING, threads=None, spare_bytes=math.inf):
     fits in ``spare_bytes`` (:func:`.choice.search_threads`).
     """
     h = len(pts)
-    if h <= tuning.enum_max:
+    if choose(Features(h), tuning)[0].search == 'enumeration':
         value, triple = enumerate_triples(pts)
         return value, value, triple, 'enumeration'
     threads = search_threads(default_threads() if threads is None else threads, h,
@@ -163,12 +163,14 @@ def _solve(pts, tuning=DEFAULT_TUNING, threads=None, spare_bytes=math.inf):
             value, triple, complete = pruned.run(pruned_plan, best.value, threads['pruned'],
                                                  step.budget, tuning.pruned_serial_work)
             pruned_plan = None
-        else:
+        elif step.search == 'boxes':
             return _boxes(cols, sqn, clusters, best, threads['boxes'], step.budget, order)
+        else:
+            raise AssertionError(f'choose() gave an unknown search {step.search!r}')
         best.offer(value, triple)
         if complete:
             return best.value, best.value, order[best.triple], step.search
-    raise AssertionError('the branch and bound always ends the searches')  # choose() says
+    raise AssertionError('choose() always ends with the branch and bound')
 
 
 def _boxes(cols, sqn, clusters, best, threads, budget, order):
@@ -185,7 +187,7 @@ def _boxes(cols, sqn, clusters, best, threads, budget, order):
 
 
 def _normalised(points, distinct):
-    """Return (unique unit-radius points, index of each in points, centre, radius)."""
+    """Return (unique unit-radius points, index of each in points, radius)."""
     pts = as_point_array(points, dims=(3,))
     if len(pts) < 4:
         raise DegenerateShapeError(f'need at least 4 non-coplanar points, got {len(pts)}')
