@@ -139,9 +139,10 @@ def _source():
                                capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         commit, dirty = '', ''
+    # The checkout's folder name only: a table must not name a path of one machine.
     if commit:
-        return f'`{where}` at {commit}' + (' with uncommitted changes' if dirty else '')
-    return f'`{where}`'
+        return f'`{where.name}` at {commit}' + (' with uncommitted changes' if dirty else '')
+    return f'`{where.name}`'
 
 
 def main(argv=None):
