@@ -34,6 +34,7 @@ from pathlib import Path
 import pickle
 import resource
 import struct
+import subprocess
 import sys
 import time
 import traceback
@@ -74,6 +75,16 @@ def from_wire(wire):
     """Return the (n, 3) float64 array of a :func:`to_wire` pair (a private writable copy)."""
     rows, data = wire
     return np.frombuffer(data, dtype=np.float64).reshape(rows, 3).copy()
+
+
+def git_describe(tree):
+    """Return ``git describe --always --dirty`` of *tree*, or 'unknown'."""
+    try:
+        out = subprocess.run(['git', '-C', str(tree), 'describe', '--always', '--dirty',
+                              '--abbrev=7'], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return 'unknown'
+    return out.stdout.strip() or 'unknown'
 
 
 def fresh_env(base=None):

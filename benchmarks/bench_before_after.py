@@ -42,7 +42,7 @@ import subprocess
 import sys
 import tempfile
 
-from _bench_rows import fresh_env, machine_cpu_s, own_cpu_s, receive, send, to_wire
+from _bench_rows import fresh_env, git_describe, machine_cpu_s, own_cpu_s, receive, send, to_wire
 import numpy as np
 from scipy.spatial import ConvexHull
 import trimesh
@@ -173,15 +173,6 @@ def _time_row(workers, key, repeats, times, answers):
                 answers[w.label][what].append(reply['answer'])
 
 
-def _git(tree):
-    try:
-        out = subprocess.run(['git', '-C', str(tree), 'describe', '--always', '--dirty',
-                              '--abbrev=7'], capture_output=True, text=True, timeout=30)
-    except (OSError, subprocess.TimeoutExpired):
-        return 'unknown'
-    return out.stdout.strip() or 'unknown'
-
-
 def _cpu():
     try:
         with open('/proc/cpuinfo', encoding='utf-8') as stream:
@@ -198,7 +189,7 @@ def _load_text(load):
 
 
 def _tree_text(info, tree):
-    text = (f'commit {_git(tree)}, `{info["layout"]}`, Python {info["python"]}, '
+    text = (f'commit {git_describe(tree)}, `{info["layout"]}`, Python {info["python"]}, '
             f'numpy {info["numpy"]}, {info["threads"]} solver threads')
     if info['numba'] is not None:
         text += f', numba {info["numba"]}'
