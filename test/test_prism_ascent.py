@@ -15,6 +15,7 @@
 """The ascent: the Morton clusters, the cluster-skipping support search and the climb."""
 
 from grasp_planner_ros.core.prism import _ascent, ascent, boxes
+from grasp_planner_ros.core.prism.choice import DEFAULT_TUNING
 from grasp_planner_ros.core.prism.enumeration import procrustes_value
 import numpy as np
 from prism_helpers import E, hull, support_sum
@@ -88,7 +89,7 @@ def test_ascent_climbs_to_attained_values(seed):
     frames = starts.copy()
     values = np.empty(len(frames))
     triples = np.empty((len(frames), 3), dtype=np.int64)
-    _ascent.ascent(cols, clusters, frames, ascent.ASCENT_ITERS, values, triples)
+    _ascent.ascent(cols, clusters, frames, DEFAULT_TUNING.ascent_iters, values, triples)
     local = cols.T
     converged = 0
     for start, frame, value, triple in zip(starts, frames, values, triples):
@@ -107,7 +108,7 @@ def test_ascend_starts_from_root_centres():
     _, pts = _unit_hull(0, count=2000)
     cols, _, clusters = ascent.clustered(pts)
     frames, values, triples = ascent.ascend(cols, clusters)
-    assert len(values) >= ascent.ASCENT_MIN_STARTS
+    assert len(values) >= DEFAULT_TUNING.ascent_min_starts
     assert len(frames) == len(values) == len(triples)
     for value, triple in zip(values, triples):
         assert float(procrustes_value(*cols.T[triple])) == pytest.approx(value, rel=1e-14)

@@ -165,7 +165,7 @@ def _band_setup(seed, count=400):
     pts *= 1.0 + 0.002 * rng.random((count, 1))
     cols = np.ascontiguousarray(pts.T)
     centre = band.sphere_centre(cols, np.einsum('ij,ij->j', cols, cols))
-    index, order = band.direction_index(cols, centre)
+    index, order = band.direction_index(cols, centre, DEFAULT_TUNING.band_rows_per_root)
     return pts, cols, centre, index, order
 
 
@@ -179,7 +179,7 @@ def test_band_index_rows_and_longitude_table(seed):
     assert np.allclose(radii, np.linalg.norm(shifted, axis=0), rtol=1e-15)
     z = shifted[2] / radii
     nrows = len(start) - 1
-    assert nrows == max(1, round(band.ROWS_PER_ROOT * np.sqrt(len(pts))))
+    assert nrows == max(1, round(DEFAULT_TUNING.band_rows_per_root * np.sqrt(len(pts))))
     # Rows of equal height, from z = 1 down, each sorted by longitude.
     assert np.array_equal(rows, np.minimum(((1 - z) * nrows / 2).astype(int), nrows - 1))
     assert np.all(np.diff(rows) >= 0)
@@ -280,7 +280,7 @@ def test_band_plan_and_run():
     pts, cols, centre, _, _ = _band_setup(7, count=800)
     cols = np.ascontiguousarray(cols)
     expected = enumerate_triples(pts)[0]
-    the_plan = band.plan(cols, centre, 0.9 * expected, math.inf, DEFAULT_TUNING.band_samples)
+    the_plan = band.plan(cols, centre, 0.9 * expected, math.inf, DEFAULT_TUNING)
     assert 0.9 * expected < the_plan.best <= expected * (1 + 1e-12)
     assert the_plan.triple is not None
     assert float(procrustes_value(*pts[the_plan.triple])) == pytest.approx(the_plan.best,

@@ -79,7 +79,7 @@ def test_pruning_origin_is_the_candidate_leaving_fewest_pairs(seed):
     cols, _, clusters = ascent.clustered(pts)
     frames = boxes.root_boxes()[1][::23].copy()
     values, triples = np.empty(len(frames)), np.empty((len(frames), 3), dtype=np.int64)
-    _ascent.ascent(cols, clusters, frames, ascent.ASCENT_ITERS, values, triples)
+    _ascent.ascent(cols, clusters, frames, DEFAULT_TUNING.ascent_iters, values, triples)
     count = DEFAULT_TUNING.origin_triples
     candidates, seen = [cols.mean(axis=1)], set()
     for r in np.argsort(-values, kind='stable'):

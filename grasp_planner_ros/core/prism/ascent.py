@@ -25,14 +25,10 @@ import numpy as np
 
 from . import _ascent
 from .boxes import CLUSTER, root_boxes
+from .choice import DEFAULT_TUNING
 from ..tolerances import REL_BOUND_ROUNDING
 
-__all__ = ['ASCENT_ITERS', 'ASCENT_MIN_STARTS', 'ascend', 'clustered']
-
-#: Vertex-face tests that set the number of starts, and its floor.
-ASCENT_WORK, ASCENT_MIN_STARTS = 1.0e4, 8
-#: Ascent iterations (the alternation stops earlier once no support changes).
-ASCENT_ITERS = 30
+__all__ = ['ascend', 'clustered']
 
 
 def _spread_bits(q):
@@ -79,20 +75,22 @@ def clustered(pts):
     return cols, order, clusters
 
 
-def ascend(cols, clusters):
+def ascend(cols, clusters, tuning=DEFAULT_TUNING):
     """
     Climb from an even subset of the root boxes' centres; return (frames, values, triples).
 
-    ``cols`` and ``clusters`` as :func:`clustered` returns them.  frames (s, 3, 3) are the
+    ``cols`` and ``clusters`` as :func:`clustered` returns them; the starts and steps as
+    ``tuning`` says (:class:`.choice.Tuning`).  frames (s, 3, 3) are the
     local maxima's frames, values (s,) their values F and triples (s, 3) int64 their support
     vertices (columns of cols).
     """
     h = cols.shape[1]
     root_frames = root_boxes()[1]
-    starts = max(ASCENT_MIN_STARTS, min(len(root_frames), int(ASCENT_WORK // (3 * h))))
+    starts = max(tuning.ascent_min_starts,
+                 min(len(root_frames), int(tuning.ascent_work // (3 * h))))
     pick = np.linspace(0, len(root_frames) - 1, starts).round().astype(np.intp)
     frames = root_frames[pick].copy()
     values = np.empty(starts)
     triples = np.empty((starts, 3), dtype=np.int64)
-    _ascent.ascent(cols, clusters, frames, ASCENT_ITERS, values, triples)
+    _ascent.ascent(cols, clusters, frames, tuning.ascent_iters, values, triples)
     return frames, values, triples

@@ -42,10 +42,6 @@ from ..tolerances import (REL_BOUND_ROUNDING, REL_DEGENERATE, REL_DIRECTION_ROUN
 
 __all__ = ['BandPlan', 'least_work', 'plan', 'run', 'sphere_centre']
 
-#: Rows of the direction index per square root of the hull size (rows cost about 15 units
-#: each per query, smaller rows save candidates: measured best near this).
-ROWS_PER_ROOT = 0.26
-
 
 class BandPlan(NamedTuple):
     """
@@ -109,11 +105,12 @@ def least_work(cols, sqn, best, tuning):
     return centre, 0.5 * cols.shape[1] * float(area.sum())
 
 
-def direction_index(cols, origin, rows_per_root=ROWS_PER_ROOT):
+def direction_index(cols, origin, rows_per_root):
     """
     Return (index, order): the band search's direction index of cols (3, h) about origin.
 
-    ``index`` is the tuple of arrays ``_band.band_search`` takes first (the vertices in
+    The index has ``rows_per_root`` sqrt(h) rows.  ``index`` is the tuple of arrays
+    ``_band.band_search`` takes first (the vertices in
     ``order``: by row of equal direction height, then by longitude).  About 20 bytes per
     vertex besides the shifted coordinates.
     """
@@ -153,17 +150,18 @@ def _row_heights(z, start, nrows):
     return zlim
 
 
-def plan(cols, centre, best, limit, samples):
+def plan(cols, centre, best, limit, tuning):
     """
     Return the :class:`BandPlan` of cols (3, h) about ``centre``: index and predicted work.
 
-    A sample of ``samples`` vertices is searched (raising the lower bound ``best``) and then
-    counted; the prediction stops early once it implies more than ``limit``.
+    A sample of ``band_samples`` vertices (of ``tuning``) is searched (raising the lower
+    bound ``best``) and then counted; the prediction stops early once it implies more than
+    ``limit``.
     """
-    index, order = direction_index(cols, centre)
+    index, order = direction_index(cols, centre, tuning.band_rows_per_root)
     found = np.full(3, -1, dtype=np.int64)
     predicted, raised = _band.band_work(*index, best, found, REL_BOUND_ROUNDING,
-                                        REL_DIRECTION_ROUNDING, samples, limit,
+                                        REL_DIRECTION_ROUNDING, tuning.band_samples, limit,
                                         SHARP_SLACK_FACTOR, REL_SHARP_S2)
     triple = order[found] if found[0] >= 0 and raised > best else None
     return BandPlan(predicted, index, order, max(best, raised), triple)

@@ -39,6 +39,7 @@ import numpy as np
 
 from . import _boxes
 from ._closed_forms import rotation_of
+from .choice import DEFAULT_TUNING
 from ..tolerances import REL_BOUND_ROUNDING, REL_TINY_BOX
 
 __all__ = ['CLUSTER', 'ROOT_GRID', 'branch_and_bound', 'root_boxes', 'symmetry_group',
@@ -49,10 +50,6 @@ ROOT_GRID = 14
 #: Points per cluster (a run of the Morton order of :func:`.ascent.clustered`) that the
 #: root boxes and the ascent skip when no point of it can matter.
 CLUSTER = 16
-#: Largest candidate-triple product for which a box is closed exactly.
-RESOLVE_MAX_TRIPLES = 4096
-#: Boxes are tested against the fundamental domain only down to this rotation radius.
-DOMAIN_MIN_RADIUS = 0.1
 #: Integer type of the stored candidate lists.
 INDEX = np.int32
 #: Candidate-list pool: initial entries per hull vertex and floor; it doubles when full, up
@@ -127,14 +124,16 @@ def thread_bytes(h):
             + 8 * len(root_boxes()[0]))
 
 
-def branch_and_bound(cols, sqn, clusters, first, step, best, best_t, budget):
+def branch_and_bound(cols, sqn, clusters, first, step, best, best_t, budget,
+                     tuning=DEFAULT_TUNING):
     """
     Run the branch and bound over the root boxes first, first + step, ...; own work space.
 
     ``cols`` (3, h) and ``clusters`` as :func:`.ascent.clustered` returns them, ``sqn``
     (h,) the squared norms; ``best`` and ``best_t`` (3,) int64 a lower bound and its triple.
     Returns (complete, best, best_t, upper): ``upper`` is a certified bound on F (``best``
-    when complete).  The candidate pool doubles when it fills, up to its ceiling; every
+    when complete).  ``tuning`` gives the resolve and domain thresholds
+    (:class:`.choice.Tuning`).  The candidate pool doubles when it fills, up to its ceiling; every
     attempt counts against the one ``budget``.
     """
     h = cols.shape[1]
@@ -153,7 +152,8 @@ def branch_and_bound(cols, sqn, clusters, first, step, best, best_t, budget):
         pool = np.empty(pool_size, dtype=INDEX)
         status, best = _boxes.branch_and_bound(
             cols, sqn, clusters, roots, root_frames, math.pi / ROOT_GRID,
-            symmetry_group(), DOMAIN_MIN_RADIUS, REL_BOUND_ROUNDING, RESOLVE_MAX_TRIPLES,
+            symmetry_group(), tuning.domain_min_radius, REL_BOUND_ROUNDING,
+            tuning.resolve_max_triples,
             budget - spent, best, best_t, pool, fstack, istack, work, flags, gbuf, caps,
             root_bounds, result, REL_TINY_BOX)
         # A retry starts over from the raised lower bound, with what is left of the budget.

@@ -86,6 +86,20 @@ class Tuning:
     overrun : float
         A search chosen by its prediction stops after this many times its limit and hands
         its best triple on.
+    ascent_work, ascent_min_starts, ascent_iters : float, int, int
+        The ascent climbs from max(``ascent_min_starts``, ``ascent_work`` / (3 h)) of the
+        root boxes' centres (vertex-face tests of its first step), each for at most
+        ``ascent_iters`` steps (it stops earlier once no support changes).
+    resolve_max_triples : int
+        A box of the branch and bound is closed by scoring its candidate triples once their
+        product is at most this (about 40 us of work).
+    domain_min_radius : float
+        Boxes are tested against the fundamental domain of SO(3) / D3 only down to this
+        rotation radius, radians (below it the test costs more than the boxes it saves).
+    band_rows_per_root : float
+        Rows of the band search's direction index per square root of the hull size (a row
+        costs about 15 units a query, smaller rows save candidates: measured best near
+        this).
 
     """
 
@@ -103,6 +117,12 @@ class Tuning:
     boxes_budget: float = 1.0e8
     boxes_budget_per_vertex: float = 5000.0
     overrun: float = 2.0
+    ascent_work: float = 1.0e4
+    ascent_min_starts: int = 8
+    ascent_iters: int = 30
+    resolve_max_triples: int = 4096
+    domain_min_radius: float = 0.1
+    band_rows_per_root: float = 0.26
 
 
 #: The tuning the planner uses.

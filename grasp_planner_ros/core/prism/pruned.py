@@ -32,7 +32,6 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _pruned
-from .ascent import ASCENT_MIN_STARTS
 from .threads import in_threads
 from ..tolerances import REL_BOUND_ROUNDING, REL_SHARP_S2, SHARP_SLACK_FACTOR
 
@@ -49,10 +48,10 @@ class PrunedPlan(NamedTuple):
     is_round: bool              # every radius at least round_radii of the largest
 
 
-def _origin(cols, frames, values, triples, origin_triples):
+def _origin(cols, frames, values, triples, tuning):
     """Return (origin (3,), radii (h,) about it): the candidate leaving fewest pairs."""
     h = cols.shape[1]
-    count = origin_triples if len(values) > ASCENT_MIN_STARTS else 2
+    count = tuning.origin_triples if len(values) > tuning.ascent_min_starts else 2
     radii = np.empty(h)
     origin, _ = _pruned.pruning_origin(cols, frames, values, triples, count, radii)
     return origin, radii
@@ -65,7 +64,7 @@ def plan(cols, frames, values, triples, best, tuning):
     ``best`` is the lower bound; the prediction costs 10 to 60 us.
     """
     h = cols.shape[1]
-    origin, radii = _origin(cols, frames, values, triples, tuning.origin_triples)
+    origin, radii = _origin(cols, frames, values, triples, tuning)
     by_radius = np.argsort(-radii, kind='stable')
     shifted = np.take(cols, by_radius, axis=1)      # C-contiguous rows, as the kernels need
     shifted -= origin[:, None]

@@ -126,7 +126,7 @@ def _measure(cols, sqn, climb, best, tuning):
     if not least <= limit:
         return features, pruned_plan, None
     pruned_plan = None
-    band_plan = band.plan(cols, centre, best.value, limit, tuning.band_samples)
+    band_plan = band.plan(cols, centre, best.value, limit, tuning)
     best.offer(band_plan.best, band_plan.triple)
     return features._replace(band_predicted=band_plan.predicted), None, band_plan
 
@@ -148,7 +148,7 @@ def _solve(pts, tuning=DEFAULT_TUNING, threads=None, spare_bytes=math.inf):
                              boxes.thread_bytes(h), spare_bytes)
     cols, order, clusters = ascent.clustered(np.asarray(pts, dtype=np.float64))
     sqn = np.einsum('ij,ij->j', cols, cols)
-    climb = ascent.ascend(cols, clusters)
+    climb = ascent.ascend(cols, clusters, tuning)
     r = int(np.argmax(climb[1]))
     best = _Best(climb[1][r], climb[2][r])
     features, pruned_plan, band_plan = _measure(cols, sqn, climb, best, tuning)
@@ -164,7 +164,8 @@ def _solve(pts, tuning=DEFAULT_TUNING, threads=None, spare_bytes=math.inf):
                                                  step.budget, tuning.pruned_serial_work)
             pruned_plan = None
         elif step.search == 'boxes':
-            return _boxes(cols, sqn, clusters, best, threads['boxes'], step.budget, order)
+            return _boxes(cols, sqn, clusters, best, threads['boxes'], step.budget, order,
+                          tuning)
         else:
             raise AssertionError(f'choose() gave an unknown search {step.search!r}')
         best.offer(value, triple)
@@ -173,11 +174,11 @@ def _solve(pts, tuning=DEFAULT_TUNING, threads=None, spare_bytes=math.inf):
     raise AssertionError('choose() always ends with the branch and bound')
 
 
-def _boxes(cols, sqn, clusters, best, threads, budget, order):
+def _boxes(cols, sqn, clusters, best, threads, budget, order, tuning):
     """Run the branch and bound, its root boxes shared out; return _solve's tuple."""
     def share(first):
         return boxes.branch_and_bound(cols, sqn, clusters, first, threads, best.value,
-                                      best.triple.copy(), budget / threads)
+                                      best.triple.copy(), budget / threads, tuning)
 
     upper = best.value
     for _, value, found, bound in in_threads(share, range(threads)):
