@@ -103,7 +103,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'grasp-planner = grasp_planner_ros.cli:main',
+            'grasp-planner = grasp_planner_ros.cli:run',
             'grasp_planner = grasp_planner_ros.ros.node:main',
         ],
     },

@@ -26,6 +26,7 @@ when interrupted.
 import argparse
 import importlib
 import json
+import signal
 import sys
 
 from .core.errors import GraspPlanningError
@@ -156,7 +157,11 @@ def _run_ros_command(name, argv):
         print(f'{PROG}: error: {name} needs the ROS side, which cannot be imported '
               f"({exc}); install the package's [ros] and [bag] extras", file=sys.stderr)
         return EXIT_BAD_INPUT
-    return module.main(argv, prog=f'{PROG} {name}')
+    try:
+        return module.main(argv, prog=f'{PROG} {name}')
+    except KeyboardInterrupt:     # outside the command's own handler (its set-up, its exit)
+        print(f'{PROG}: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def main(argv=None):
@@ -181,5 +186,18 @@ def main(argv=None):
         return EXIT_INTERRUPTED
 
 
+def run():
+    """
+    Run :func:`main` as the ``grasp-planner`` script does; return its status.
+
+    Once the status is known, SIGINT is ignored: an interrupt that arrives while the
+    interpreter shuts down (joining the 3-D search's worker threads) would otherwise kill
+    the process and replace the status (130 for an interrupted run) by -SIGINT.
+    """
+    status = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return status
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run())
