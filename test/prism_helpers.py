@@ -26,7 +26,7 @@ import math
 
 from grasp_planner_ros.core.prism import solver
 from grasp_planner_ros.core.prism.choice import DEFAULT_TUNING
-from grasp_planner_ros.core.prism.enumeration import enumerate_triples
+from grasp_planner_ros.core.prism.enumeration import enumerate_triples, procrustes_value
 from grasp_planner_ros.core.tolerances import REL_EXACT
 import numpy as np
 import pytest
@@ -128,6 +128,13 @@ def solve_forced(points, tuning, threads=1, spare_bytes=math.inf):
                                                  spare_bytes=spare_bytes)
     scale = SIDE_PER_F * radius
     return value * scale, upper * scale, np.asarray(triple), search
+
+
+def assert_attained(points, triple, side):
+    """Assert that the vertex triple (indices into points) attains the outer side ``side``."""
+    centred = points - 0.5 * (points.min(axis=0) + points.max(axis=0))
+    assert 2 / np.sqrt(3) * float(procrustes_value(*centred[triple])) == \
+        pytest.approx(side, rel=1e-12)
 
 
 def check_solution(points, sol):

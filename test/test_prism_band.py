@@ -23,8 +23,9 @@ from grasp_planner_ros.core.prism.enumeration import (enumerate_triples, prism_e
 from grasp_planner_ros.core.tolerances import (REL_BOUND_ROUNDING, REL_DIRECTION_ROUNDING,
                                                REL_EXACT, REL_SHARP_S2, SHARP_SLACK_FACTOR)
 import numpy as np
-from prism_helpers import (check_solution, enumerated_side, FORCE_BAND, FORCE_PRUNED, forced,
-                           HUGE, hull, random_polytope, solve_forced, unit_local)
+from prism_helpers import (assert_attained, check_solution, enumerated_side, FORCE_BAND,
+                           FORCE_PRUNED, forced, HUGE, hull, random_polytope, solve_forced,
+                           unit_local)
 import pytest
 from scipy.spatial.transform import Rotation
 import trimesh
@@ -41,9 +42,7 @@ def test_band_search_matches_enumeration(seed, threads):
     assert search == 'band'
     assert side == pytest.approx(expected, rel=REL_EXACT)
     assert upper == side
-    centred = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    assert 2 / np.sqrt(3) * float(procrustes_value(*centred[triple])) == \
-        pytest.approx(side, rel=1e-12)
+    assert_attained(pts, triple, side)
 
 
 def _cospherical(name):

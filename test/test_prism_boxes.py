@@ -26,8 +26,8 @@ from grasp_planner_ros.core.prism.enumeration import prism_enumeration, procrust
 from grasp_planner_ros.core.tolerances import REL_EXACT
 import numpy as np
 from oracles import prism_oracle
-from prism_helpers import (E, FORCE_BOXES, forced, hull, random_polytope, solve_forced,
-                           support_sum, unit_local)
+from prism_helpers import (assert_attained, E, FORCE_BOXES, forced, hull, random_polytope,
+                           solve_forced, support_sum, unit_local)
 import pytest
 from scipy.spatial.transform import Rotation
 
@@ -40,9 +40,7 @@ def _check_forced_boxes(seed, threads=1):
     assert side == pytest.approx(expected, rel=REL_EXACT)
     assert upper >= side
     assert upper - side <= REL_EXACT * side
-    centred = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    assert 2 / np.sqrt(3) * float(procrustes_value(*centred[triple])) == \
-        pytest.approx(side, rel=1e-12)
+    assert_attained(pts, triple, side)
 
 
 @pytest.mark.parametrize('seed', range(0, 240, 2))
@@ -241,9 +239,7 @@ def test_budget_stop_reports_a_valid_upper_bound(sphere150, shape, threads):
     assert upper > side * (1 + 1e-6)
     trivial = 2 / np.sqrt(3) * 3.0 * unit_local(pts)[1]
     assert upper < 0.9 * trivial if shape == 'ellipsoid' else side < exact * (1 - 1e-6)
-    centred = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    assert 2 / np.sqrt(3) * float(procrustes_value(*centred[triple])) == \
-        pytest.approx(side, rel=1e-12)
+    assert_attained(pts, triple, side)
     # With the default budget the same search is certified.
     side, upper, _, _ = solve_forced(pts, FORCE_BOXES, threads=threads)
     assert side == pytest.approx(exact, rel=REL_EXACT)

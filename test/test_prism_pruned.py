@@ -23,8 +23,8 @@ from grasp_planner_ros.core.prism.enumeration import (enumerate_triples, prism_e
 from grasp_planner_ros.core.tolerances import (REL_BOUND_ROUNDING, REL_EXACT, REL_SHARP_S2,
                                                SHARP_SLACK_FACTOR)
 import numpy as np
-from prism_helpers import (E, FORCE_PRUNED, hull, pruned_with_budget, random_polytope,
-                           solve_forced)
+from prism_helpers import (assert_attained, E, FORCE_PRUNED, hull, pruned_with_budget,
+                           random_polytope, solve_forced)
 import pytest
 
 #: The pruned enumeration, its first rows in this thread only up to no work at all.
@@ -45,9 +45,7 @@ def test_forced_pruned_enumeration_matches_enumeration(seed, threads):
         assert search == 'pruned'
         assert side == pytest.approx(expected, rel=REL_EXACT)
         assert upper == side
-        centred = pts - 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-        assert 2 / np.sqrt(3) * float(procrustes_value(*centred[triple])) == \
-            pytest.approx(side, rel=1e-12)
+        assert_attained(pts, triple, side)
 
 
 @pytest.mark.parametrize('seed', range(3, 240, 8))
