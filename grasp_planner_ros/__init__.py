@@ -22,7 +22,7 @@ entry point is :func:`plan_grasp`.
 """
 
 from .core.errors import (DegenerateShapeError, GraspPlanningError, InvalidParameterError,
-                          InvalidShapeError, ShapeLoadError)
+                          InvalidShapeError, MalformedMessageError, ShapeLoadError)
 from .core.planner import plan_grasp
 from .core.result import GraspResult
 
@@ -34,4 +34,5 @@ __all__ = [
     'DegenerateShapeError',
     'InvalidParameterError',
     'ShapeLoadError',
+    'MalformedMessageError',
 ]

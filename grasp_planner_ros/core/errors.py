@@ -25,6 +25,7 @@ __all__ = [
     'DegenerateShapeError',
     'InvalidParameterError',
     'ShapeLoadError',
+    'MalformedMessageError',
 ]
 
 
@@ -46,3 +47,7 @@ class InvalidParameterError(GraspPlanningError):
 
 class ShapeLoadError(GraspPlanningError):
     """A shape file or builtin name cannot be read: missing, unreadable, unparsable, unknown."""
+
+
+class MalformedMessageError(InvalidShapeError):
+    """Serialized message bytes are malformed: truncated, a count past the end, bad layout."""
