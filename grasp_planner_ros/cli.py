@@ -125,7 +125,12 @@ def format_text(result):
         lines.append(f'  outer side s_o {result.outer_side:.6g}, '
                      f'inner side s_i {result.inner_side:.3g}')
     if result.prism_axis is not None:
-        lines.append(f'  prism axis {_fmt_vec(result.prism_axis)}')
+        lines.append(f'  grip-plane normal {_fmt_vec(result.prism_axis)}')
+    position, orientation = result.grasp_pose
+    lines.append(f'  hand pose at {_fmt_vec(position)}, quaternion (x, y, z, w) '
+                 f'{_fmt_vec(orientation)}')
+    lines.append(f'  certified optimum: {"yes" if result.certified else "no"} '
+                 f'(upper bound {result.upper_bound:.6g})')
     lines.append(f'  Q1 {result.q1:.6g}, Q2 {result.q2:.6g} '
                  f'(mu {result.friction:g}, {result.norm} norm), '
                  f'force closure: {"yes" if result.force_closure else "no"}')

@@ -35,7 +35,8 @@ import trimesh
 SHARED_MESHES = Path(__file__).resolve().parents[1].parent / 'shared' / 'meshes'
 KEYS_3D = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals', 'grip_center',
            'category', 'outer_side', 'inner_side', 'q1', 'q2', 'force_closure',
-           'hull_vertices', 'elapsed_ms', 'prism_axis'}
+           'hull_vertices', 'elapsed_ms', 'prism_axis',
+           'opening', 'grasp_pose', 'upper_bound', 'certified', 'q1_category_guaranteed'}
 TIMEOUT_S = 300
 
 

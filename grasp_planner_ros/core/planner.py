@@ -23,6 +23,7 @@ from scipy.spatial import QhullError
 from . import planar
 from .errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
 from .hull import hull_vertices
+from .pose import plane_axes, plane_normal
 from .quality import evaluate_grasp, q1_category_guaranteed
 from .result import frozen_array, GraspResult
 from .tolerances import OFFSET_ROUNDING_ULPS, REL_DEGENERATE, REL_PLANARITY
@@ -146,6 +147,8 @@ def _finish(dimension, fingers, mu, norm, contacts, normals, extra, start, to_wo
     world_contacts, world_normals, world_grip = to_world(contacts, normals,
                                                          evaluation.grip_center)
     outer = extra.get('outer_side', evaluation.outer_side)
+    # The planar algorithms are exact: their bound is the optimum itself.
+    bound = extra.get('upper_bound', evaluation.chord_length if fingers == 2 else outer)
     guaranteed = q1_category_guaranteed(fingers, mu, norm)
     note = _theorem3_note(fingers, mu, norm, guaranteed)
     return GraspResult(
@@ -166,7 +169,7 @@ def _finish(dimension, fingers, mu, norm, contacts, normals, extra, start, to_wo
         outer_side=float(outer) if fingers == 3 else None,
         inner_side=float(evaluation.inner_side) if fingers == 3 else None,
         prism_axis=extra.get('prism_axis'),
-        upper_bound=extra.get('upper_bound'),
+        upper_bound=float(bound),
         q1_category_guaranteed=guaranteed,
         note=note,
     )
@@ -182,15 +185,6 @@ def _theorem3_note(fingers, mu, norm, guaranteed):
                 'Theorem 3 guarantees the returned category maximises Q1')
     return (f'L-infinity norm, friction angle {phi:.1f} deg >= {limit:.0f} deg: '
             'Theorem 3 does not guarantee the returned category maximises Q1')
-
-
-def _plane_basis(normal):
-    """Two unit vectors completing *normal* to a right-handed orthonormal frame."""
-    helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
-    e1 = np.cross(normal, helper)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(normal, e1)
-    return e1, e2
 
 
 def _plan_spatial(local, centre, fingers, mu, norm, start):
@@ -238,9 +232,14 @@ def _plan_spatial(local, centre, fingers, mu, norm, start):
 
 
 def _plan_flat(local, centre, normal, fingers, mu, norm, start, radius):
-    """Plan a flat 3-D point set in its plane; report in 3-D with the plane normal."""
-    e1, e2 = _plane_basis(normal)
-    basis = np.stack([e1, e2])
+    """
+    Plan a flat 3-D point set in its plane; report in 3-D with the plane normal.
+
+    The normal is oriented and the plane's axes chosen as for a polygon message
+    (:mod:`.pose`), so a flat shape gets the same grasp and frame as any input type.
+    """
+    normal = plane_normal(local, normal)
+    basis = plane_axes(normal)[:2]
     offset = float(np.mean(local @ normal))
     pts2 = local @ basis.T
     if pts2.shape[0] < 3:
@@ -252,7 +251,5 @@ def _plan_flat(local, centre, normal, fingers, mu, norm, start, radius):
         return (c2 @ basis + offset * normal + centre, n2 @ basis,
                 g2 @ basis + offset * normal + centre)
 
-    if fingers == 3:
-        extra['prism_axis'] = frozen_array(normal)
-        extra['upper_bound'] = extra['outer_side']
+    extra['prism_axis'] = frozen_array(normal)
     return _finish(3, fingers, mu, norm, contacts2, normals2, extra, start, to_world)

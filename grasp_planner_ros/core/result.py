@@ -15,9 +15,13 @@
 """The immutable result of planning or evaluating a grasp."""
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Optional
 
 import numpy as np
+
+from .pose import hand_frame, quaternion_from_matrix
+from .tolerances import REL_EXACT
 
 __all__ = ['GraspResult', 'frozen_array']
 
@@ -76,9 +80,13 @@ class GraspResult:
     elapsed_ms : float
         Planning time in milliseconds, loading excluded.
     prism_axis : (3,) float array or None
-        Unit axis of the circumscribing prism, the grip-plane normal (3-D only).
+        Unit grip-plane normal of a result in 3-D coordinates: the axis of the
+        circumscribing prism for three fingers; for a flat input, its plane's normal
+        oriented toward +z (:func:`~grasp_planner_ros.core.pose.oriented_normal`).  None
+        for a result in plane coordinates (``contacts`` (k, 2)), whose normal is +z.
     upper_bound : float or None
-        A certified upper bound on the outer side over all grasps (3-D only).
+        A certified upper bound on the optimum's size (``opening``) over all grasps: equal
+        to it for the exact planar algorithms, the branch and bound's bound in 3-D.
     q1_category_guaranteed : bool
         Whether the paper guarantees that the returned category maximises Q1 for this norm
         and friction angle (always under L1; Theorem 3 under L-infinity).
@@ -108,8 +116,41 @@ class GraspResult:
     q1_category_guaranteed: bool = True
     note: str = ''
 
+    @property
+    def opening(self):
+        """Return the grasp's size, input units: the chord length or the outer side s_o."""
+        return self.chord_length if self.fingers == 2 else self.outer_side
+
+    @property
+    def certified(self):
+        """Whether ``upper_bound`` proves ``opening`` optimal to :data:`REL_EXACT`."""
+        if self.upper_bound is None or self.opening is None:
+            return False
+        return bool(self.upper_bound <= self.opening * (1.0 + REL_EXACT))
+
+    @cached_property
+    def grasp_pose(self):
+        """
+        Return ``(position (3,), quaternion (4,) x, y, z, w)`` of the hand pose, input frame.
+
+        See :mod:`grasp_planner_ros.core.pose`; a result in plane coordinates is lifted to
+        z = 0 with +z as its grip normal.
+        """
+        contacts, center, normal = self.contacts, self.grip_center, self.prism_axis
+        if contacts.shape[1] == 2:
+            contacts = np.column_stack([contacts, np.zeros(contacts.shape[0])])
+            center = np.append(center, 0.0)
+            normal = np.array([0.0, 0.0, 1.0])
+        origin, rotation = hand_frame(contacts, center, normal)
+        return frozen_array(origin), frozen_array(quaternion_from_matrix(rotation))
+
     def to_dict(self):
-        """Return the CLI's JSON object: plain Python floats, lists and bools, no NaN."""
+        """
+        Return the CLI's JSON object: plain Python floats, lists and bools, no NaN.
+
+        Beside the attributes it holds ``opening``, ``grasp_pose`` (``position`` and
+        ``orientation`` x, y, z, w) and ``certified``; ``upper_bound`` is null when unknown.
+        """
         out = {
             'dimension': int(self.dimension),
             'fingers': int(self.fingers),
@@ -132,4 +173,10 @@ class GraspResult:
         out['elapsed_ms'] = float(self.elapsed_ms)
         if self.prism_axis is not None:
             out['prism_axis'] = _vec(self.prism_axis)
+        out['opening'] = float(self.opening)
+        position, orientation = self.grasp_pose
+        out['grasp_pose'] = {'position': _vec(position), 'orientation': _vec(orientation)}
+        out['upper_bound'] = None if self.upper_bound is None else float(self.upper_bound)
+        out['certified'] = self.certified
+        out['q1_category_guaranteed'] = bool(self.q1_category_guaranteed)
         return out
