@@ -16,7 +16,8 @@
 Built-in shapes and shape files: polygons, point sets and meshes.
 
 ``load_shape(spec)`` accepts ``builtin:NAME`` or a path.  Planar shapes come back as
-(n, 2) float arrays, point files as (n, 3) arrays, meshes as :class:`trimesh.Trimesh`.
+(n, 2) float arrays, point files and point clouds (``.pcd``, point-only ``.ply``) as (n, 3)
+arrays, meshes as :class:`trimesh.Trimesh`.
 """
 
 import json
@@ -24,6 +25,7 @@ import os
 
 import numpy as np
 
+from .clouds import ply_is_point_cloud, read_pcd, read_ply_points
 from .errors import ShapeLoadError
 from .validation import as_point_array
 
@@ -146,15 +148,19 @@ def load_shape(spec):
     Text (``.csv``, ``.txt``, ``.xyz``, anything else not listed below): rows of two or
     three numbers split by commas or white space, one optional header row, ``#`` comments.
     JSON: a list of points or an object with a ``"points"`` list.  ``.npy``: an (n, 2) or
-    (n, 3) array.  Meshes (:data:`MESH_EXTENSIONS`): loaded with trimesh; scenes with many
-    bodies are merged.
+    (n, 3) array.  Point clouds: ``.pcd`` (PCL; ascii, binary or binary_compressed, see
+    :func:`~grasp_planner_ros.core.clouds.read_pcd`) and a ``.ply`` whose header declares
+    vertices and no faces (:func:`~grasp_planner_ros.core.clouds.read_ply_points`) give
+    their finite points as an (n, 3) array; points with a NaN or infinite coordinate (the
+    holes of organized clouds) are dropped.  Meshes (:data:`MESH_EXTENSIONS`, a ``.ply``
+    with faces among them): loaded with trimesh; scenes with many bodies are merged.
 
     Raises
     ------
     ShapeLoadError
         Missing or unreadable file, unparsable rows, unknown builtin, unsupported content.
     InvalidShapeError
-        Wrong column count, NaN or infinite values.
+        Wrong column count, NaN or infinite values (a point cloud: no finite point).
 
     """
     if not isinstance(spec, str) or not spec:
@@ -166,6 +172,10 @@ def load_shape(spec):
     if os.path.isdir(spec):
         raise ShapeLoadError(f'is a directory, not a shape file: {spec}')
     ext = os.path.splitext(spec)[1].lower()
+    if ext == '.pcd':
+        return read_pcd(spec)
+    if ext == '.ply' and ply_is_point_cloud(spec):
+        return read_ply_points(spec)
     if ext in MESH_EXTENSIONS:
         return _load_mesh(spec)
     if ext == '.npy':

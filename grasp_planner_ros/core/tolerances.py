@@ -109,3 +109,10 @@ __all__ += ['SHARP_SLACK_FACTOR', 'REL_SHARP_S2']
 REL_TINY_BOX = 1e-9
 
 __all__ += ['REL_TINY_BOX']
+
+#: Relative slack on the outlier filter's threshold: a score within this fraction of the
+#: threshold is kept, so that equal scores (a regular lattice) that differ by rounding alone
+#: are not cut.
+REL_OUTLIER_SLACK = 1e-12
+
+__all__ += ['REL_OUTLIER_SLACK']

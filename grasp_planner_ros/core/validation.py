@@ -21,7 +21,8 @@ import numpy as np
 
 from .errors import InvalidParameterError, InvalidShapeError
 
-__all__ = ['FINGER_COUNTS', 'MIN_FRICTION', 'NORMS', 'check_fingers', 'check_friction',
+__all__ = ['FINGER_COUNTS', 'MIN_FRICTION', 'NORMS', 'MAX_NEIGHBOURS', 'check_fingers',
+           'check_friction', 'check_neighbours', 'check_std_ratio',
            'check_norm', 'as_point_array']
 
 #: Finger counts the planner solves: the maximum chord (2) and the triangle or prism (3).
@@ -62,6 +63,31 @@ def check_norm(norm):
         names = ', '.join(repr(n) for n in NORMS)
         raise InvalidParameterError(f'norm must be one of {names}, got {norm!r}')
     return norm.lower()
+
+
+#: Most neighbours the outlier filter scores a point by: beyond this the score is no longer
+#: a local statistic, and the k-d tree query grows with it.
+MAX_NEIGHBOURS = 1000
+
+
+def check_neighbours(neighbours):
+    """Return the outlier filter's neighbour count as an int, or raise if not 1..1000."""
+    if isinstance(neighbours, bool) or not isinstance(neighbours, numbers.Integral):
+        raise InvalidParameterError(f'neighbours must be an integer, got {neighbours!r}')
+    if not 1 <= int(neighbours) <= MAX_NEIGHBOURS:
+        raise InvalidParameterError(
+            f'neighbours must be from 1 to {MAX_NEIGHBOURS}, got {int(neighbours)}')
+    return int(neighbours)
+
+
+def check_std_ratio(std_ratio):
+    """Return the outlier filter's standard-deviation ratio, or raise if not finite > 0."""
+    if isinstance(std_ratio, bool) or not isinstance(std_ratio, numbers.Real):
+        raise InvalidParameterError(f'std_ratio must be a number, got {std_ratio!r}')
+    ratio = float(std_ratio)
+    if not (math.isfinite(ratio) and ratio > 0.0):
+        raise InvalidParameterError(f'std_ratio must be finite and > 0, got {ratio}')
+    return ratio
 
 
 def as_point_array(points, dims=(2, 3), name='points'):
