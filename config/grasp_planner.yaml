@@ -23,10 +23,19 @@
     # Out-of-plane distance allowed for polygon points, relative to the polygon radius
     # (dimensionless, 0 to 0.5).
     planarity_tolerance: 1.0e-06
+    # Remove statistical outliers (flying pixels) from object_cloud before planning.
+    cloud_outlier_filter: true
+    # Neighbours of the outlier filter (1 to 1000 points).
+    cloud_outlier_neighbours: 8
+    # Standard-deviation ratio of the outlier filter (finite, > 0); smaller removes more.
+    cloud_outlier_std_ratio: 3.0
     # Publish RViz markers on grasp_markers.
     publish_markers: true
     # Marker size in metres (0 to 1000); 0.0 sizes the markers from the grasp.
     marker_scale: 0.0
+    # Input QoS reliability (read-only): 'reliable' matches reliable publishers only,
+    # 'best_effort' matches both (camera drivers publish best effort).
+    input_reliability: reliable
     # Depth of the keep-last input subscriptions (1 to 1000; read-only at run time).
     input_queue_depth: 10
     # Depth of the latched outputs (1 to 1000; read-only): 1 latches the latest grasp only.

@@ -28,13 +28,16 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PolygonStamped, PoseArray
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PolygonStamped, PoseArray, PoseStamped
 from grasp_planner_ros.ros.node import input_qos, OUTPUT_QOS
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import PointCloud2
 from shape_msgs.msg import Mesh
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -129,10 +132,17 @@ class Probe(Node):
         self.cond = threading.Condition()
         self.poses = []
         self.markers = []
+        self.hand_poses = []
+        self.diagnostics = []
         self.polygon_pub = self.create_publisher(PolygonStamped, 'object_polygon',
                                                  input_qos(10))
         self.mesh_pub = self.create_publisher(Mesh, 'object_mesh', input_qos(10))
+        self.cloud_pub = self.create_publisher(PointCloud2, 'object_cloud', input_qos(10))
         self.create_subscription(PoseArray, 'grasp_contacts', self._on_poses, OUTPUT_QOS)
+        self.create_subscription(PoseStamped, 'grasp_pose',
+                                 self._appender(self.hand_poses), OUTPUT_QOS)
+        self.create_subscription(DiagnosticArray, '/diagnostics',
+                                 self._appender(self.diagnostics), QoSProfile(depth=10))
         self.create_subscription(MarkerArray, 'grasp_markers', self._on_markers, OUTPUT_QOS)
         self.plan_client = self.create_client(Trigger, f'{self.planner}/plan')
         self.set_client = self.create_client(SetParameters,
@@ -143,14 +153,25 @@ class Probe(Node):
     def collect(self, msg_type, topic, qos):
         """Subscribe *topic* and return the list its messages are appended to (under cond)."""
         received = []
+        self.create_subscription(msg_type, topic, self._appender(received), qos)
+        return received
 
+    def _appender(self, received):
         def on_message(msg):
             with self.cond:
                 received.append(msg)
                 self.cond.notify_all()
+        return on_message
 
-        self.create_subscription(msg_type, topic, on_message, qos)
-        return received
+    def diagnostic_values(self):
+        """Return the key-value dict of the planner's latest diagnostics, or None."""
+        name = f'{self.planner}: planning'
+        with self.cond:
+            for array in reversed(self.diagnostics):
+                for status in array.status:
+                    if status.name == name:
+                        return {kv.key: kv.value for kv in status.values}
+        return None
 
     def _on_poses(self, msg):
         with self.cond:
@@ -184,6 +205,7 @@ class Probe(Node):
         while time.monotonic() < deadline:
             if (self.polygon_pub.get_subscription_count() > 0
                     and self.mesh_pub.get_subscription_count() > 0
+                    and self.cloud_pub.get_subscription_count() > 0
                     and self.plan_client.service_is_ready()
                     and self.set_client.service_is_ready()
                     and self.get_client.service_is_ready()):

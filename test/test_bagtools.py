@@ -28,16 +28,17 @@ import subprocess
 import sys
 import time
 
-from bag_helpers import (LATCHED_QOS, MESH_TOPIC, mixed_records, POLYGON_TOPIC, read_bag,
-                         Record, write_bag)
+from bag_helpers import (LATCHED_QOS, MESH_TOPIC, mixed_records, polygon_msg, POLYGON_TOPIC,
+                         random_polygon, read_bag, Record, write_bag)
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PolygonStamped, PoseArray
+from geometry_msgs.msg import PolygonStamped, PoseArray, PoseStamped
 from grasp_planner_ros import plan_grasp
 from grasp_planner_ros.cli import main as cli_main
 from grasp_planner_ros.ros.bag import plan_bag
-from grasp_planner_ros.ros.bagio import MARKERS_TYPE, MESH_TYPE, POLYGON_TYPE, POSES_TYPE
-from grasp_planner_ros.ros.conversions import (arrays_from_mesh, plan_from_message,
-                                               points_from_polygon)
+from grasp_planner_ros.ros.bagio import (CLOUD_TYPE, MARKERS_TYPE, MESH_TYPE, POLYGON_TYPE,
+                                         POSES_TYPE)
+from grasp_planner_ros.ros.conversions import (arrays_from_mesh, cloud_from_points,
+                                               plan_from_message, points_from_polygon)
 from grasp_planner_ros.ros.params import default_config, PlannerConfig
 from grasp_planner_ros.ros.replay import _replay_qos
 import numpy as np
@@ -48,6 +49,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
 from shape_msgs.msg import Mesh
 from std_msgs.msg import Header, String
 from visualization_msgs.msg import MarkerArray
@@ -69,7 +71,7 @@ STORAGES = ('mcap', 'sqlite3')
 NOTES = '/notes'
 
 #: The bad messages of mixed_records, by the reason the planner gives.
-BAD_REASONS = {'DegenerateShapeError': 1, 'InvalidShapeError': 3, 'DeserializationError': 1}
+BAD_REASONS = {'DegenerateShapeError': 1, 'InvalidShapeError': 3, 'MalformedMessageError': 1}
 
 
 # -- helpers ---------------------------------------------------------------------------------
@@ -103,7 +105,7 @@ def config():
 
 
 def deserialize(rec):
-    cls = Mesh if rec.msgtype == MESH_TYPE else PolygonStamped
+    cls = {MESH_TYPE: Mesh, POLYGON_TYPE: PolygonStamped, CLOUD_TYPE: PointCloud2}[rec.msgtype]
     return deserialize_message(rec.data, cls)
 
 
@@ -146,7 +148,7 @@ def good(records, cfg=None):
     """Return the records the planner accepts with *cfg* (default: the node's config)."""
     out = []
     for rec in records:
-        if rec.msgtype not in (MESH_TYPE, POLYGON_TYPE):
+        if rec.msgtype not in (MESH_TYPE, POLYGON_TYPE, CLOUD_TYPE):
             continue
         try:
             node_outputs(rec, cfg or config())
@@ -220,15 +222,17 @@ def test_offline_output_matches_node_code_and_core(tmp_path, storage):
     assert summary.reasons == BAD_REASONS and summary.rejected == 5
     assert len(warnings) == 5 and all(w.startswith('warning: skipped /') for w in warnings)
     assert summary.input_storage == summary.output_storage == storage
-    assert summary.written == len(records) + 2 * summary.planned
+    assert summary.written == len(records) + 3 * summary.planned
 
     out = read_bag(tmp_path / 'out')
     # The input comes through unchanged: same topics, types, log times and bytes, in order.
-    assert [r for r in out if not r.topic.endswith(('/grasp_contacts', '/grasp_markers'))] \
+    assert [r for r in out
+            if not r.topic.endswith(('/grasp_contacts', '/grasp_pose', '/grasp_markers'))] \
         == records
     poses = {(r.topic, r.stamp): r for r in out if r.topic.endswith('/grasp_contacts')}
     markers = {(r.topic, r.stamp): r for r in out if r.topic.endswith('/grasp_markers')}
-    assert len(poses) == len(markers) == len(accepted)
+    hand_poses = {(r.topic, r.stamp): r for r in out if r.topic.endswith('/grasp_pose')}
+    assert len(poses) == len(markers) == len(hand_poses) == len(accepted)
     cfg = config()
     for rec in accepted:
         pose_rec = poses[(rec.topic + '/grasp_contacts', rec.stamp)]
@@ -245,6 +249,9 @@ def test_offline_output_matches_node_code_and_core(tmp_path, storage):
         stamp = pa.header.stamp.sec * 10**9 + pa.header.stamp.nanosec
         assert stamp == rec.stamp
         assert len(deserialize_message(marker_rec.data, MarkerArray).markers) > 0
+        hand = hand_poses[(rec.topic + '/grasp_pose', rec.stamp)]
+        assert hand.msgtype == 'geometry_msgs/msg/PoseStamped'
+        assert deserialize_message(hand.data, PoseStamped) == expected.pose
         # And the same contacts and push directions as the core, planned from the arrays.
         msg = deserialize(rec)
         if rec.msgtype == POLYGON_TYPE:
@@ -268,6 +275,41 @@ def test_offline_output_matches_node_code_and_core(tmp_path, storage):
         np.testing.assert_allclose(axes, pushes, rtol=0, atol=1e-9)
 
 
+def _cloud_records(rng, start_ns=1_700_000_000_000_000_000):
+    """Three clouds (one with NaN points), a truncated cloud, and a polygon, as records."""
+    recs = []
+    for k in range(3):
+        pts = rng.normal(size=(300, 3)) * [0.05, 0.03, 0.02]
+        if k == 1:
+            pts[::7] = np.nan
+        msg = cloud_from_points(pts, Header(frame_id='camera', stamp=Time(sec=k + 1)))
+        recs.append(Record('/camera/object', CLOUD_TYPE, start_ns + k, serialize_message(msg)))
+    recs.append(Record('/camera/object', CLOUD_TYPE, start_ns + 3, recs[0].data[:100]))
+    polygon = polygon_msg(random_polygon(rng, 9), stamp_ns=start_ns)
+    recs.append(Record(POLYGON_TOPIC, POLYGON_TYPE, start_ns + 4, serialize_message(polygon)))
+    return recs
+
+
+@pytest.mark.parametrize('selected', [False, True])
+def test_cloud_topics_are_planned_like_the_node(tmp_path, capsys, selected):
+    records = _cloud_records(np.random.default_rng(21))
+    write_bag(tmp_path / 'in', 'mcap', records)
+    args = ['--cloud-topic', '/camera/object'] if selected else []
+    status, out, err = cli(capsys, 'bag', tmp_path / 'in', tmp_path / 'out', *args)
+    assert status == 0, err
+    assert f'planned {4 - selected}, rejected 1' in out and 'MalformedMessageError: 1' in out
+    written = read_bag(tmp_path / 'out')
+    cfg = config()
+    for rec in records[:3]:
+        poses = next(r for r in written if r.topic == '/camera/object/grasp_contacts'
+                     and r.stamp == rec.stamp)
+        # The bag tool parses the bytes; the oracle plans rclpy's message of them.
+        expected = node_outputs(rec, cfg)
+        assert_same_poses(deserialize_message(poses.data, PoseArray), expected.poses)
+        assert expected.poses.header.frame_id == 'camera'
+    assert any(r.topic == POLYGON_TOPIC + '/grasp_pose' for r in written) != selected
+
+
 @pytest.mark.parametrize('source,target', [('mcap', 'sqlite3'), ('sqlite3', 'mcap')])
 def test_cli_converts_storage_and_prints_summary(tmp_path, capsys, source, target):
     records = mixed_records(np.random.default_rng(7), count=4)
@@ -281,7 +323,7 @@ def test_cli_converts_storage_and_prints_summary(tmp_path, capsys, source, targe
     # Two fingers plan polygons only: the two meshes are rejected too.
     assert len(accepted) == 2
     assert 'planned 2, rejected 7' in out
-    assert 'DeserializationError: 1' in out and 'msg/s' in out
+    assert 'MalformedMessageError: 1' in out and 'msg/s' in out
     assert err.count('warning:') == 7 and '\r' not in err   # no progress bar off a terminal
     assert (tmp_path / 'out' / 'metadata.yaml').read_text().count(
         f'storage_identifier: {target}') == 1

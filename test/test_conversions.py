@@ -18,13 +18,13 @@ from geometry_msgs.msg import PolygonStamped, PoseArray
 from grasp_planner_ros import plan_grasp
 from grasp_planner_ros.core.errors import (DegenerateShapeError, GraspPlanningError,
                                            InvalidParameterError, InvalidShapeError)
-from grasp_planner_ros.ros.conversions import (arrays_from_mesh, finger_frame, frame_from_pose,
-                                               grasp_from_poses, matrix_from_quaternion,
-                                               mesh_from_arrays, plan_from_message,
-                                               plan_from_shape, points_from_polygon,
-                                               polygon_from_points, pose_from_frame,
-                                               quaternion_from_matrix)
+from grasp_planner_ros.core.pose import matrix_from_quaternion, quaternion_from_matrix
+from grasp_planner_ros.ros.conversions import (arrays_from_mesh, mesh_from_arrays,
+                                               plan_from_message, plan_from_shape,
+                                               points_from_polygon, polygon_from_points)
 from grasp_planner_ros.ros.params import PlannerConfig
+from grasp_planner_ros.ros.poses import (finger_frame, frame_from_pose, grasp_from_poses,
+                                         pose_from_frame)
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation

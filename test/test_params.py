@@ -25,14 +25,16 @@ from dataclasses import fields, replace
 import math
 import os
 
+from grasp_planner_ros.core.clouds import remove_outliers
 from grasp_planner_ros.core.errors import GraspPlanningError, InvalidParameterError
-from grasp_planner_ros.core.validation import FINGER_COUNTS, NORMS
+from grasp_planner_ros.core.validation import FINGER_COUNTS, MAX_NEIGHBOURS, NORMS
 from grasp_planner_ros.ros import bag
 from grasp_planner_ros.ros.node import GraspPlannerNode
 from grasp_planner_ros.ros.params import (config_from_options, config_from_parameters,
                                           default_config, PARAMETER_FIELDS, PARAMETERS,
                                           parameters_from_config, PlannerConfig,
                                           read_parameter_file, SCHEMA)
+import numpy as np
 import pytest
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -91,6 +93,19 @@ def test_core_rules_are_the_schema_rules():
     assert SCHEMA['fingers'].choices == FINGER_COUNTS
     assert SCHEMA['force_norm'].choices == NORMS
     assert SCHEMA['friction_coefficient'].bounds() == (0.0, math.inf)
+    assert SCHEMA['cloud_outlier_neighbours'].bounds() == (1, MAX_NEIGHBOURS)
+    # The filter's own checks are the schema's rules, so node and core cannot disagree.
+    for name, good, bad in (('cloud_outlier_neighbours', (1, MAX_NEIGHBOURS),
+                             (0, MAX_NEIGHBOURS + 1)),
+                            ('cloud_outlier_std_ratio', (1e-300, 1e300), (0.0, math.inf))):
+        for value in good:
+            SCHEMA[name].validate(value)
+            remove_outliers(np.zeros((3, 3)), **{name.split('_', 2)[2]: value})
+        for value in bad:
+            with pytest.raises(InvalidParameterError):
+                SCHEMA[name].validate(value)
+            with pytest.raises(InvalidParameterError):
+                remove_outliers(np.zeros((3, 3)), **{name.split('_', 2)[2]: value})
 
 
 def test_config_round_trip_and_names():
@@ -269,4 +284,5 @@ def test_bag_tool_options_keep_their_old_names():
     assert unset == default_config()
     assert {s.name for s in PARAMETERS if s.option} == {
         'fingers', 'friction_coefficient', 'force_norm', 'mesh_frame_id', 'max_vertices',
-        'planarity_tolerance', 'publish_markers', 'marker_scale'}
+        'planarity_tolerance', 'publish_markers', 'marker_scale', 'cloud_outlier_filter',
+        'cloud_outlier_neighbours', 'cloud_outlier_std_ratio'}

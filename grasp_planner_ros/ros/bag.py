@@ -15,14 +15,15 @@
 """
 Offline grasp planning over rosbag2 files: ``grasp-planner bag IN OUT``.
 
-Reads every ``shape_msgs/msg/Mesh`` and ``geometry_msgs/msg/PolygonStamped`` message of a
-bag (MCAP or sqlite3), plans it with
-:func:`~grasp_planner_ros.ros.conversions.plan_from_message` (the code the live node runs)
-and writes a bag holding the input unchanged plus a ``PoseArray`` on
-``<topic>/grasp_contacts`` and a ``MarkerArray`` on ``<topic>/grasp_markers`` per planned
-message, at the input's log time.  Messages travel as
-raw CDR: rosbags reads and writes the bytes, rclpy deserialises them into its own message
-classes and serialises the outputs, so the numbers are bit for bit those the node publishes.
+Reads every ``shape_msgs/msg/Mesh``, ``geometry_msgs/msg/PolygonStamped`` and
+``sensor_msgs/msg/PointCloud2`` message of a bag (MCAP or sqlite3), plans its bytes with
+:func:`~grasp_planner_ros.ros.conversions.plan_from_bytes` (the parser and planner the live
+node runs) and writes a bag holding the input unchanged plus a ``PoseArray`` on
+``<topic>/grasp_contacts``, a ``PoseStamped`` on ``<topic>/grasp_pose`` and a
+``MarkerArray`` on ``<topic>/grasp_markers`` per planned message, at the input's log time.
+Messages travel as raw CDR: rosbags reads and writes the bytes, the node's parser reads
+them, and rclpy serialises the outputs, so the numbers are bit for bit those the node
+publishes.
 
 The output is built in a hidden directory beside it and moved into place only when
 complete, so an interrupted run never leaves a partial ``OUT``.
@@ -42,15 +43,15 @@ import time
 from typing import Dict
 
 from builtin_interfaces.msg import Time
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from rosbags import interfaces, rosbag2
 from rosbags.typesys import get_typestore, Stores
 from std_msgs.msg import Header
 
-from .bagio import (BagError, EXIT_INTERRUPTED, EXIT_OK, fail, MARKERS_TYPE, MESH_TYPE,
-                    message_class, messages, one_line, open_reader, POLYGON_TYPE, POSES_TYPE,
-                    STORAGES, terminate_as_interrupt, warn_to_stderr)
-from .conversions import plan_from_message
+from .bagio import (BagError, CLOUD_TYPE, EXIT_INTERRUPTED, EXIT_OK, fail, MARKERS_TYPE,
+                    MESH_TYPE, messages, one_line, open_reader, POLYGON_TYPE, POSE_TYPE,
+                    POSES_TYPE, STORAGES, terminate_as_interrupt, warn_to_stderr)
+from .conversions import plan_from_bytes
 from .params import (add_parameter_options, config_from_options, config_from_parameters,
                      default_config, read_parameter_file)
 from ..core.errors import GraspPlanningError
@@ -59,6 +60,7 @@ __all__ = [
     'BagSummary',
     'BAG_VERSION',
     'CONTACTS_SUFFIX',
+    'POSE_SUFFIX',
     'MARKERS_SUFFIX',
     'plan_bag',
     'make_config',
@@ -68,6 +70,7 @@ __all__ = [
 
 #: Output topics are the input topic plus these suffixes.
 CONTACTS_SUFFIX = '/grasp_contacts'
+POSE_SUFFIX = '/grasp_pose'
 MARKERS_SUFFIX = '/grasp_markers'
 
 #: rosbag2 metadata version written: 8 is what ROS 2 Jazzy's rosbag2 writes and reads.
@@ -76,7 +79,7 @@ BAG_VERSION = 8
 #: Seconds between progress bar redraws.
 PROGRESS_PERIOD_S = 0.1
 
-_PLANNABLE = (MESH_TYPE, POLYGON_TYPE)
+_PLANNABLE = (MESH_TYPE, POLYGON_TYPE, CLOUD_TYPE)
 
 
 @dataclass(frozen=True)
@@ -89,22 +92,23 @@ class BagSummary:
     read : int
         Messages read from the input bag, all topics.
     plannable : int
-        Of these, Mesh and PolygonStamped messages on the selected topics.
+        Of these, Mesh, PolygonStamped and PointCloud2 messages on the selected topics.
     planned : int
-        Plannable messages that gave a grasp (one PoseArray and one MarkerArray each).
+        Plannable messages that gave a grasp (a PoseArray, a PoseStamped and, with
+        ``publish_markers``, a MarkerArray each).
     rejected : int
         Plannable messages skipped with a warning; ``plannable == planned + rejected``.
     reasons : dict of str to int
-        Rejections counted by reason: the exception class name, or
-        ``'DeserializationError'`` for bytes that are not a valid message of the type.
+        Rejections counted by reason: the exception class name
+        (``'MalformedMessageError'`` for bytes that are not a valid message of the type).
     written : int
         Messages written to the output bag.
     attempted : int
-        Messages handed to ``plan_from_message`` (those that deserialised).
+        Messages handed to ``plan_from_bytes`` (every plannable one).
     wall_s : float
         Seconds for the whole run, reading and writing included.
     planning_s : float
-        Seconds spent in ``plan_from_message`` alone.
+        Seconds spent in ``plan_from_bytes`` alone (parsing and planning).
     input_storage, output_storage : str
         'mcap' or 'sqlite3'.
 
@@ -180,18 +184,12 @@ class _Progress:
 
 # -- planning one message --------------------------------------------------------------------
 
-def _plan_one(conn, stamp, data, cls, config):
+def _plan_one(conn, stamp, data, config):
     """
-    Deserialise and plan one recorded message as the node would.
+    Plan one recorded message's bytes as the node would.
 
-    Returns ``(output or None, reason, detail, seconds in plan_from_message or None)``;
-    seconds is None when the bytes did not deserialise.
+    Returns ``(output or None, reason, detail, seconds in plan_from_bytes)``.
     """
-    try:
-        msg = deserialize_message(data, cls)
-    except Exception:  # noqa: B902 - rclpy raises RMWError and others
-        return (None, 'DeserializationError',
-                f'not a valid {conn.msgtype} (CDR deserialisation failed)', None)
     header = None
     if conn.msgtype == MESH_TYPE:
         # A Mesh has no header: the configured frame, stamped with the log time.
@@ -199,7 +197,7 @@ def _plan_one(conn, stamp, data, cls, config):
                         stamp=Time(sec=stamp // 10**9, nanosec=stamp % 10**9))
     tick = time.perf_counter()
     try:
-        out = plan_from_message(msg, config, header=header)
+        out = plan_from_bytes(conn.msgtype, bytes(data), config, header=header)
     except GraspPlanningError as exc:
         return None, type(exc).__name__, one_line(exc), time.perf_counter() - tick
     except Exception as exc:  # noqa: B902 - one bad message must not abort a batch run
@@ -238,13 +236,13 @@ def _output_qos():
 
 
 def _output_connections(writer, topic, typestore, markers):
-    """Return the (poses, markers or None) connections of a planned topic."""
+    """Return the (poses, pose, markers or None) connections of a planned topic."""
     def add(suffix, msgtype):
         return writer.add_connection(topic + suffix, msgtype, typestore=typestore,
                                      serialization_format='cdr',
                                      offered_qos_profiles=_output_qos())
     # Like the node, no markers when publish_markers is false.
-    return (add(CONTACTS_SUFFIX, POSES_TYPE),
+    return (add(CONTACTS_SUFFIX, POSES_TYPE), add(POSE_SUFFIX, POSE_TYPE),
             add(MARKERS_SUFFIX, MARKERS_TYPE) if markers else None)
 
 
@@ -281,25 +279,28 @@ def _built_beside(output_bag, parent):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _plan_topics(reader, mesh_topics, polygon_topics):
-    """Return {topic: msgtype} of the topics to plan; explicit names are checked."""
+def _plan_topics(reader, requested):
+    """
+    Return {topic: msgtype} of the topics to plan; explicit names are checked.
+
+    *requested* maps each plannable type to the topics named for it (None or empty: none).
+    """
     types = {}
     for conn in reader.connections:
         types.setdefault(conn.topic, conn.msgtype)
-    if not mesh_topics and not polygon_topics:
+    if not any(requested.values()):
         chosen = {t: m for t, m in types.items() if m in _PLANNABLE}
     else:
         chosen = {}
-        for topics, want in ((mesh_topics or (), MESH_TYPE),
-                             (polygon_topics or (), POLYGON_TYPE)):
-            for topic in topics:
+        for want, topics in requested.items():
+            for topic in topics or ():
                 if topic not in types:
                     raise BagError(f'topic {topic} is not in the bag')
                 if types[topic] != want:
                     raise BagError(f'topic {topic} has type {types[topic]}, not {want}')
                 chosen[topic] = want
     for topic in chosen:
-        for out in (topic + CONTACTS_SUFFIX, topic + MARKERS_SUFFIX):
+        for out in (topic + CONTACTS_SUFFIX, topic + POSE_SUFFIX, topic + MARKERS_SUFFIX):
             if out in types:
                 raise BagError(f'input already has {out}; plan the original recording')
     return chosen
@@ -313,7 +314,6 @@ class _BagRun:
     def __init__(self, reader, path, topics, config, warn):
         self.reader, self.path, self.topics = reader, path, topics
         self.config, self.warn = config, warn
-        self.classes = {t: message_class(m) for t, m in topics.items()}
         self.total = sum(c.msgcount for c in reader.connections if c.topic in topics)
         self.reasons = Counter()
         self.read = self.plannable = self.planned = self.written = self.attempted = 0
@@ -352,18 +352,18 @@ class _BagRun:
                 self._plan_into(writer, outputs[conn.topic], conn, stamp, data, bar)
 
     def _plan_into(self, writer, connections, conn, stamp, data, bar):
-        out, reason, detail, seconds = _plan_one(conn, stamp, data, self.classes[conn.topic],
-                                                 self.config)
-        self.attempted += seconds is not None
-        self.planning_s += seconds or 0.0
+        out, reason, detail, seconds = _plan_one(conn, stamp, data, self.config)
+        self.attempted += 1
+        self.planning_s += seconds
         if out is None:
             self.reasons[reason] += 1
             bar.clear()
             self.warn(f'warning: skipped {conn.topic} message at {stamp} ns: {detail}')
             return
-        poses_conn, markers_conn = connections
+        poses_conn, pose_conn, markers_conn = connections
         writer.write(poses_conn, stamp, serialize_message(out.poses))
-        self.written += 1
+        writer.write(pose_conn, stamp, serialize_message(out.pose))
+        self.written += 2
         if markers_conn is not None:
             writer.write(markers_conn, stamp, serialize_message(out.markers))
             self.written += 1
@@ -379,9 +379,9 @@ class _BagRun:
 
 
 def plan_bag(input_bag, output_bag, config=None, mesh_topics=None, polygon_topics=None,
-             storage=None, progress=False, warn=None):
+             storage=None, progress=False, warn=None, cloud_topics=None):
     """
-    Plan every Mesh and PolygonStamped message of a bag and write the augmented bag.
+    Plan every Mesh, PolygonStamped and PointCloud2 message of a bag; write the augmented bag.
 
     Parameters
     ----------
@@ -390,8 +390,8 @@ def plan_bag(input_bag, output_bag, config=None, mesh_topics=None, polygon_topic
         directory, which must not exist; its parent must.
     config : PlannerConfig, optional
         Planner settings; the node's defaults when omitted.
-    mesh_topics, polygon_topics : sequence of str, optional
-        Topics to plan.  When both are empty every topic of the two types is planned;
+    mesh_topics, polygon_topics, cloud_topics : sequence of str, optional
+        Topics to plan.  When all are empty every topic of the three types is planned;
         otherwise only the named ones (each checked to exist with the right type).
     storage : {'mcap', 'sqlite3'}, optional
         Output storage; the input's when omitted.
@@ -419,7 +419,8 @@ def plan_bag(input_bag, output_bag, config=None, mesh_topics=None, polygon_topic
     parent = _check_output(output_bag, storage)
     reader, in_storage = open_reader(input_bag)
     try:
-        topics = _plan_topics(reader, mesh_topics, polygon_topics)
+        topics = _plan_topics(reader, {MESH_TYPE: mesh_topics, POLYGON_TYPE: polygon_topics,
+                                       CLOUD_TYPE: cloud_topics})
         run = _BagRun(reader, input_bag, topics, config, warn or warn_to_stderr)
         bar = _Progress(run.total, sys.stderr, progress)
         out_storage = storage or in_storage
@@ -459,17 +460,21 @@ def build_parser(prog='grasp-planner bag'):
     """Return the parser of ``grasp-planner bag``; planner options come from the schema."""
     parser = argparse.ArgumentParser(
         prog=prog,
-        description='Plan every shape_msgs/msg/Mesh and geometry_msgs/msg/PolygonStamped '
-                    'message of a rosbag2 bag (MCAP or sqlite3) and write a bag holding the '
-                    'input plus PoseArray <topic>/grasp_contacts and MarkerArray '
-                    '<topic>/grasp_markers at the same log times.')
+        description='Plan every shape_msgs/msg/Mesh, geometry_msgs/msg/PolygonStamped and '
+                    'sensor_msgs/msg/PointCloud2 message of a rosbag2 bag (MCAP or sqlite3) '
+                    'and write a bag holding the input plus PoseArray <topic>/grasp_contacts,'
+                    ' PoseStamped <topic>/grasp_pose and MarkerArray <topic>/grasp_markers '
+                    'at the same log times.')
     parser.add_argument('input_bag', metavar='INPUT_BAG', help='input bag directory or file')
     parser.add_argument('output_bag', metavar='OUTPUT_BAG', help='output bag directory (new)')
     parser.add_argument('--mesh-topic', action='append', metavar='T',
                         help='plan this Mesh topic (repeatable); naming any topic plans only '
-                             'the named ones (default: every Mesh and PolygonStamped topic)')
+                             'the named ones (default: every Mesh, PolygonStamped and '
+                             'PointCloud2 topic)')
     parser.add_argument('--polygon-topic', action='append', metavar='T',
                         help='plan this PolygonStamped topic (repeatable)')
+    parser.add_argument('--cloud-topic', action='append', metavar='T',
+                        help='plan this PointCloud2 topic (repeatable)')
     parser.add_argument('--params-file', metavar='FILE',
                         help='a parameter file of the grasp_planner node; its values apply '
                              'before the planner options')
@@ -489,7 +494,8 @@ def main(argv=None, prog='grasp-planner bag'):
         with terminate_as_interrupt():
             summary = plan_bag(args.input_bag, args.output_bag, config=config,
                                mesh_topics=args.mesh_topic, polygon_topics=args.polygon_topic,
-                               storage=args.storage, progress=progress)
+                               cloud_topics=args.cloud_topic, storage=args.storage,
+                               progress=progress)
     except GraspPlanningError as exc:
         return fail(exc)
     except KeyboardInterrupt:

@@ -30,12 +30,15 @@ import threading
 from rosbags import rosbag2
 import yaml
 
+from .cdr import CLOUD_TYPE, MESH_TYPE, POLYGON_TYPE
 from ..core.errors import ShapeLoadError
 
 __all__ = [
     'BagError',
     'MESH_TYPE',
     'POLYGON_TYPE',
+    'CLOUD_TYPE',
+    'POSE_TYPE',
     'POSES_TYPE',
     'MARKERS_TYPE',
     'CLOCK_TYPE',
@@ -52,8 +55,7 @@ __all__ = [
     'terminate_as_interrupt',
 ]
 
-MESH_TYPE = 'shape_msgs/msg/Mesh'
-POLYGON_TYPE = 'geometry_msgs/msg/PolygonStamped'
+POSE_TYPE = 'geometry_msgs/msg/PoseStamped'
 POSES_TYPE = 'geometry_msgs/msg/PoseArray'
 MARKERS_TYPE = 'visualization_msgs/msg/MarkerArray'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'

@@ -16,53 +16,62 @@
 Messages in, messages out: the ROS skin around :func:`~grasp_planner_ros.plan_grasp`.
 
 Shared by the live node and the rosbag tools, so that both give bit-identical answers for
-the same message.  Nothing here touches rclpy nodes; only message classes are used.  The
-settings come from :mod:`~grasp_planner_ros.ros.params`, the RViz markers from
+the same message.  Inputs come as serialized CDR bytes (:func:`plan_from_bytes`, parsed by
+:mod:`~grasp_planner_ros.ros.cdr` at numpy speed) or as rclpy messages
+(:func:`plan_from_message`); both end in the same array functions.  Nothing here touches
+rclpy nodes.  The settings come from :mod:`~grasp_planner_ros.ros.params`, the poses from
+:mod:`~grasp_planner_ros.ros.poses`, the RViz markers from
 :mod:`~grasp_planner_ros.ros.markers`.
 
 Pose convention (``grasp_contacts``): one pose per finger, position = contact point, +x
 along the finger's push direction (the inward normal), +z along the grip-plane normal (the
-polygon's plane normal for a polygon, the prism axis for a solid), +y = z cross x.
+polygon's plane normal for a polygon, the prism axis for a solid), +y = z cross x.  The
+hand pose (``grasp_pose``) is :func:`grasp_planner_ros.core.pose.hand_frame`.
 
-The plane normal of a polygon is the normal of its least-squares plane, oriented towards
-+z of the header frame (towards +y for a vertical plane, towards +x for a plane normal to
-+x), so a polygon in the xy-plane is planned with the frame's own x and y axes.
+The plane of a polygon, and of a flat mesh or cloud, is its least-squares plane, its normal
+oriented towards +z of the header frame (towards +y for a vertical plane, towards +x for a
+plane normal to +x), so a polygon in the xy-plane is planned with the frame's own x and y
+axes (:func:`grasp_planner_ros.core.pose.plane_axes`).
 """
 
 from dataclasses import dataclass, field, replace
 from functools import cached_property, partial
-import math
 from typing import Optional
 
-from geometry_msgs.msg import Point, Point32, PolygonStamped, Pose, PoseArray, Quaternion
+from geometry_msgs.msg import Point, Point32, PolygonStamped, PoseArray, PoseStamped
 import numpy as np
+from sensor_msgs.msg import PointCloud2, PointField
 from shape_msgs.msg import Mesh, MeshTriangle
 from std_msgs.msg import Header
 
+from . import cdr
 from .markers import copy_header, grasp_markers
 from .params import PlannerConfig
+from .poses import finger_frame, hand_pose, pose_from_frame
+from ..core.clouds import remove_outliers
 from ..core.errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
 from ..core.planner import plan_grasp
+from ..core.pose import plane_axes, plane_normal
 from ..core.result import frozen_array, GraspResult
-from ..core.tolerances import ANGLE_TOL, REL_FLOAT32
+from ..core.tolerances import REL_FLOAT32
 from ..core.validation import as_point_array
 
 __all__ = [
     'PlanOutput',
+    'plan_from_bytes',
     'plan_from_message',
     'plan_from_shape',
+    'plan_polygon_points',
+    'plan_mesh_arrays',
+    'plan_cloud_points',
     'output_from_result',
     'copy_header',
     'points_from_polygon',
     'polygon_from_points',
     'arrays_from_mesh',
     'mesh_from_arrays',
-    'quaternion_from_matrix',
-    'matrix_from_quaternion',
-    'pose_from_frame',
-    'frame_from_pose',
-    'grasp_from_poses',
-    'finger_frame',
+    'points_from_cloud',
+    'cloud_from_points',
 ]
 
 
@@ -75,13 +84,12 @@ class PlanOutput:
     ----------
     result : GraspResult
         The grasp in the output header's frame: contacts, normals and grip center are 3-D
-        even for a polygon (whose ``dimension`` stays 2: it is planned in its plane).
+        even for a polygon (whose ``dimension`` stays 2: it is planned in its plane), and
+        ``prism_axis`` is the grip-plane normal.
     poses : geometry_msgs.msg.PoseArray
         One pose per finger (see the module docstring for the convention).
-    markers : visualization_msgs.msg.MarkerArray
-        DELETEALL, an arrow per finger, the chord or triangle, the grip center and a text.
-        Built on first access (after the node has published the poses, so they are not
-        delayed by it); the node publishes them only when ``publish_markers`` is true.
+    pose : geometry_msgs.msg.PoseStamped
+        The hand pose (``grasp_pose``).
     grip_normal : (3,) float array, unit, header frame
         The grip-plane normal, the +z axis of every pose.
     planar_result : GraspResult or None
@@ -89,11 +97,16 @@ class PlanOutput:
         frame origin's projection, axes ``plane_axes[0]`` and ``plane_axes[1]``).
     plane_axes : (3, 3) float array or None
         Rows u, v, n of the polygon's plane frame (n = grip_normal).
+    markers : visualization_msgs.msg.MarkerArray
+        DELETEALL, an arrow per finger, the chord or triangle, the grip center and a text.
+        Built on first access (after the node has published the poses, so they are not
+        delayed by it); the node publishes them only when ``publish_markers`` is true.
 
     """
 
     result: GraspResult
     poses: PoseArray
+    pose: PoseStamped
     grip_normal: np.ndarray
     planar_result: Optional[GraspResult] = None
     plane_axes: Optional[np.ndarray] = field(default=None)
@@ -155,106 +168,33 @@ def mesh_from_arrays(vertices, triangles):
     return msg
 
 
-def quaternion_from_matrix(rotation):
-    """Return the unit quaternion (x, y, z, w), w >= 0, of a (3, 3) rotation matrix."""
-    m = np.asarray(rotation, dtype=np.float64)
-    trace = m[0, 0] + m[1, 1] + m[2, 2]
-    # Shepperd's method: divide by the largest of the four candidate magnitudes.
-    if trace > 0.0:
-        s = 2.0 * math.sqrt(trace + 1.0)
-        q = (m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1], 0.25 * s * s)
-    elif m[0, 0] >= m[1, 1] and m[0, 0] >= m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = (0.25 * s * s, m[0, 1] + m[1, 0], m[0, 2] + m[2, 0], m[2, 1] - m[1, 2])
-    elif m[1, 1] >= m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = (m[0, 1] + m[1, 0], 0.25 * s * s, m[1, 2] + m[2, 1], m[0, 2] - m[2, 0])
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = (m[0, 2] + m[2, 0], m[1, 2] + m[2, 1], 0.25 * s * s, m[1, 0] - m[0, 1])
-    q = np.array(q) / s
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0.0 else q
+def points_from_cloud(msg):
+    """Return the finite x, y, z points of a ``sensor_msgs/PointCloud2``, (k, 3) float64."""
+    fields = tuple((f.name, f.offset, f.datatype, f.count) for f in msg.fields)
+    data = np.frombuffer(memoryview(msg.data).cast('B'), dtype=np.uint8)
+    cloud = cdr.Cloud(header=msg.header, height=msg.height, width=msg.width, fields=fields,
+                      is_bigendian=msg.is_bigendian, point_step=msg.point_step,
+                      row_step=msg.row_step, data=data, is_dense=msg.is_dense)
+    return cdr.cloud_points(cloud)
 
 
-def matrix_from_quaternion(quaternion):
-    """Return the (3, 3) rotation matrix of a quaternion (x, y, z, w), normalised first."""
-    x, y, z, w = np.asarray(quaternion, dtype=np.float64) / np.linalg.norm(quaternion)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def pose_from_frame(position, rotation):
-    """Return a ``geometry_msgs/Pose`` from a (3,) position and a (3, 3) rotation matrix."""
-    q = quaternion_from_matrix(rotation)
-    p = np.asarray(position, dtype=np.float64)
-    return Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]),
-                                       w=float(q[3])))
-
-
-def frame_from_pose(pose):
-    """Return ``(position (3,), rotation (3, 3))`` of a ``geometry_msgs/Pose``."""
-    o = pose.orientation
-    position = np.array([pose.position.x, pose.position.y, pose.position.z])
-    return position, matrix_from_quaternion((o.x, o.y, o.z, o.w))
-
-
-def grasp_from_poses(msg):
-    """Return ``(contacts, push_directions, grip_normals)``, each (k, 3), of a PoseArray."""
-    frames = [frame_from_pose(p) for p in msg.poses]
-    contacts = np.array([f[0] for f in frames]).reshape(-1, 3)
-    rotations = np.array([f[1] for f in frames]).reshape(-1, 3, 3)
-    return contacts, rotations[:, :, 0], rotations[:, :, 2]
-
-
-def finger_frame(push, grip_normal):
+def cloud_from_points(points, header=None, dtype=np.float32):
     """
-    Return the (3, 3) rotation with columns x = push (made normal to z), y, z = grip_normal.
+    Return an unorganized ``PointCloud2`` of (n, 3) *points*: fields x, y, z of *dtype*.
 
-    Raises
-    ------
-    DegenerateShapeError
-        If the push direction is parallel to the grip normal, or the grip normal is zero or
-        not finite.
-
+    *dtype* is float32 (point_step 12, the common sensor layout) or float64 (24).
     """
-    # Three-vectors in plain floats: numpy's per-call overhead would dominate here.
-    zx, zy, zz = (float(c) for c in grip_normal)
-    scale = math.sqrt(zx * zx + zy * zy + zz * zz)
-    if not 0.0 < scale < math.inf:
-        raise DegenerateShapeError(f'grip normal must be a finite non-zero vector, got '
-                                   f'({zx:g}, {zy:g}, {zz:g})')
-    zx, zy, zz = zx / scale, zy / scale, zz / scale
-    px, py, pz = (float(c) for c in push)
-    along = px * zx + py * zy + pz * zz
-    xx, xy, xz = px - along * zx, py - along * zy, pz - along * zz
-    length = math.sqrt(xx * xx + xy * xy + xz * xz)
-    if not length > ANGLE_TOL:
-        raise DegenerateShapeError('finger push direction is parallel to the grip normal')
-    xx, xy, xz = xx / length, xy / length, xz / length
-    yx, yy, yz = _cross((zx, zy, zz), (xx, xy, xz))
-    return np.array([[xx, yx, zx], [xy, yy, zy], [xz, yz, zz]])
-
-
-def _cross(a, b):
-    """Return the cross product of two 3-vectors (sequences of floats) as a float tuple."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _axis_least_aligned(vector):
-    return np.eye(3)[int(np.argmin(np.abs(vector)))]
-
-
-def _oriented_normal(normal):
-    """Flip *normal* into the +z hemisphere (then +y, then +x on the boundary)."""
-    for k in (2, 1, 0):
-        if abs(normal[k]) > ANGLE_TOL:
-            return normal if normal[k] > 0.0 else -normal
-    return normal  # unreachable for a unit vector
+    arr = np.ascontiguousarray(points, dtype=dtype).reshape(-1, 3)
+    size = arr.dtype.itemsize
+    kind = PointField.FLOAT32 if size == 4 else PointField.FLOAT64
+    msg = PointCloud2(height=1, width=arr.shape[0], is_bigendian=False,
+                      point_step=3 * size, row_step=3 * size * arr.shape[0], is_dense=True)
+    if header is not None:
+        msg.header = copy_header(header)
+    msg.fields = [PointField(name=n, offset=k * size, datatype=kind, count=1)
+                  for k, n in enumerate('xyz')]
+    msg.data = arr.tobytes()
+    return msg
 
 
 def _polygon_plane(points, rel_tol):
@@ -275,7 +215,7 @@ def _polygon_plane(points, rel_tol):
     # below the float32 rounding of Point32 coordinates of this magnitude.
     tol = max(rel_tol * radius, REL_FLOAT32 * float(np.max(np.abs(points))))
     _, _, vt = np.linalg.svd(centred, full_matrices=False)
-    normal = _plane_normal(points, vt)
+    normal = plane_normal(points, vt[2] if vt.shape[0] == 3 else np.cross(vt[0], vt[1]))
     off_plane = float(np.max(np.abs(centred @ normal)))
     if off_plane > tol:
         raise InvalidShapeError(
@@ -286,25 +226,9 @@ def _polygon_plane(points, rel_tol):
         raise DegenerateShapeError(
             f'polygon is degenerate: its {n} points are collinear (width {width:.3g})')
     origin = (centroid @ normal) * normal   # projection of the frame origin onto the plane
-    axes = _plane_axes(normal)
+    axes = plane_axes(normal)
     local = points - origin
     return origin, axes, np.column_stack([local @ axes[0], local @ axes[1]])
-
-
-def _plane_normal(points, vt):
-    """Return the unit normal of the least-squares plane (rows *vt* of the SVD), oriented."""
-    flat_axes = np.flatnonzero(np.ptp(points, axis=0) == 0.0)
-    if flat_axes.size:
-        return np.eye(3)[flat_axes[-1]]     # exactly axis-aligned plane: keep the axis exact
-    return _oriented_normal(vt[2] if vt.shape[0] == 3 else np.array(_cross(vt[0], vt[1])))
-
-
-def _plane_axes(normal):
-    """Return rows u, v, n: u is the frame axis least aligned with n, made normal to it."""
-    u = _axis_least_aligned(normal)
-    u = u - (u @ normal) * normal
-    u /= np.linalg.norm(u)
-    return np.stack([u, np.array(_cross(normal, u)), normal])
 
 
 def _check_size(count, what, config):
@@ -313,20 +237,76 @@ def _check_size(count, what, config):
             f'{what} has {count} vertices, more than max_vertices={config.max_vertices}')
 
 
-def plan_from_message(msg, config, header=None):
+def _check_config(config):
+    if not isinstance(config, PlannerConfig):
+        raise InvalidParameterError(f'config must be a PlannerConfig, got {type(config)!r}')
+
+
+def _mesh_header(header, config):
+    return Header(frame_id=config.mesh_frame_id) if header is None else header
+
+
+def plan_from_bytes(msgtype, data, config, header=None, solver=plan_grasp):
     """
-    Plan the optimum grasp of a ``shape_msgs/Mesh`` or ``geometry_msgs/PolygonStamped``.
+    Plan the shape in one serialized message (a ``raw=True`` subscription's or a bag's).
 
     Parameters
     ----------
-    msg : shape_msgs.msg.Mesh or geometry_msgs.msg.PolygonStamped
+    msgtype : str
+        ``'shape_msgs/msg/Mesh'``, ``'geometry_msgs/msg/PolygonStamped'`` or
+        ``'sensor_msgs/msg/PointCloud2'``.
+    data : bytes
+        The message's CDR bytes, encapsulation header included.
+    config : PlannerConfig
+        Planner settings.
+    header : std_msgs.msg.Header, optional
+        Frame and stamp of the outputs: required in spirit for a Mesh, which has none (a
+        frame of ``config.mesh_frame_id`` and a zero stamp when omitted); the message's
+        own header for the others when omitted.
+    solver : callable
+        :func:`~grasp_planner_ros.plan_grasp` or a stand-in with its signature.
+
+    Returns
+    -------
+    PlanOutput
+
+    Raises
+    ------
+    MalformedMessageError
+        The bytes are not a valid message of *msgtype*.
+    GraspPlanningError
+        As :func:`plan_from_message` for the shape they hold.
+
+    """
+    _check_config(config)
+    if msgtype == cdr.MESH_TYPE:
+        vertices, triangles = cdr.parse_mesh(data)
+        return plan_mesh_arrays(vertices, triangles, _mesh_header(header, config), config,
+                                solver)
+    if msgtype == cdr.POLYGON_TYPE:
+        own, points = cdr.parse_polygon(data)
+        return plan_polygon_points(points, own if header is None else header, config, solver)
+    if msgtype == cdr.CLOUD_TYPE:
+        cloud = cdr.parse_cloud(data)
+        return plan_cloud_points(cdr.cloud_points(cloud),
+                                 cloud.header if header is None else header, config, solver)
+    raise InvalidParameterError(f'cannot plan messages of type {msgtype!r}')
+
+
+def plan_from_message(msg, config, header=None, solver=plan_grasp):
+    """
+    Plan the optimum grasp of a ``Mesh``, ``PolygonStamped`` or ``PointCloud2`` message.
+
+    Parameters
+    ----------
+    msg : shape_msgs.msg.Mesh, geometry_msgs.msg.PolygonStamped or sensor_msgs.msg.PointCloud2
         The shape, in the frame of *header*.  Polygon points may lie in any plane.
     config : PlannerConfig
         Planner settings.
     header : std_msgs.msg.Header, optional
-        Frame and stamp of the outputs.  Required in spirit for a Mesh (the node passes
-        ``mesh_frame_id`` and the receive time; a frame of ``config.mesh_frame_id`` and a
-        zero stamp when omitted); a polygon's own header when omitted.
+        As for :func:`plan_from_bytes`.
+    solver : callable
+        :func:`~grasp_planner_ros.plan_grasp` or a stand-in with its signature.
 
     Returns
     -------
@@ -335,55 +315,99 @@ def plan_from_message(msg, config, header=None):
     Raises
     ------
     InvalidShapeError
-        Empty mesh, NaN or infinite coordinates, triangle index out of range, non-planar
-        polygon, more vertices than ``config.max_vertices``.
+        Empty mesh or cloud, NaN or infinite coordinates, triangle index out of range,
+        non-planar polygon, more vertices than ``config.max_vertices``, a cloud without
+        float x, y, z fields.
     DegenerateShapeError
-        Fewer than three points, coincident or collinear polygon, flat or tiny mesh.
+        Fewer than three points, coincident or collinear polygon, a tiny solid.
     InvalidParameterError
-        The message is neither a Mesh nor a PolygonStamped, or the config is not a
-        PlannerConfig.
+        The message is none of the three types, the config is not a PlannerConfig, or two
+        fingers asked of a solid.
 
     """
-    if not isinstance(config, PlannerConfig):
-        raise InvalidParameterError(f'config must be a PlannerConfig, got {type(config)!r}')
+    _check_config(config)
     if isinstance(msg, PolygonStamped):
-        return _plan_polygon(msg, config, msg.header if header is None else header)
+        _check_size(len(msg.polygon.points), 'polygon', config)
+        return plan_polygon_points(points_from_polygon(msg),
+                                   msg.header if header is None else header, config, solver)
     if isinstance(msg, Mesh):
-        return _plan_mesh(msg, config, header)
+        _check_size(len(msg.vertices), 'mesh', config)
+        vertices, triangles = arrays_from_mesh(msg)
+        return plan_mesh_arrays(vertices, triangles, _mesh_header(header, config), config,
+                                solver)
+    if isinstance(msg, PointCloud2):
+        return plan_cloud_points(points_from_cloud(msg),
+                                 msg.header if header is None else header, config, solver)
     raise InvalidParameterError(
-        f'expected a shape_msgs/Mesh or geometry_msgs/PolygonStamped, got {type(msg).__name__}')
+        'expected a shape_msgs/Mesh, geometry_msgs/PolygonStamped or sensor_msgs/PointCloud2,'
+        f' got {type(msg).__name__}')
 
 
-def _plan_polygon(msg, config, header):
-    """Plan a polygon in its own plane; the output is in the frame of *header*."""
-    _check_size(len(msg.polygon.points), 'polygon', config)
-    points = as_point_array(points_from_polygon(msg), dims=(3,), name='polygon')
+def plan_polygon_points(points, header, config, solver=plan_grasp):
+    """
+    Plan a polygon given as (n, 3) *points* in any plane of *header*'s frame.
+
+    The grasp is planned in the polygon's own plane (see the module docstring) and the
+    output is in the frame of *header*.
+    """
+    _check_size(points.shape[0], 'polygon', config)
+    points = as_point_array(points, dims=(3,), name='polygon')
     origin, axes, pts2 = _polygon_plane(points, config.planarity_tolerance)
-    planar = plan_grasp(pts2, fingers=config.fingers, friction=config.friction,
-                        norm=config.norm)
+    planar = solver(pts2, fingers=config.fingers, friction=config.friction, norm=config.norm)
     return _output_planar(planar, origin, axes, copy_header(header), config)
 
 
-def _plan_mesh(msg, config, header):
-    """Plan the vertices a mesh's triangles use; *header* None is ``mesh_frame_id``."""
-    _check_size(len(msg.vertices), 'mesh', config)
-    if not msg.vertices or not msg.triangles:
+def plan_mesh_arrays(vertices, triangles, header, config, solver=plan_grasp):
+    """
+    Plan the vertices a mesh's triangles use, (n, 3) float and (m, 3) int, header frame.
+
+    Raises
+    ------
+    InvalidShapeError
+        No vertices or no triangles, more than ``max_vertices``, non-finite vertices, or a
+        triangle index out of range.
+
+    """
+    _check_size(vertices.shape[0], 'mesh', config)
+    if not vertices.shape[0] or not triangles.shape[0]:
         raise InvalidShapeError(
-            f'mesh is empty: {len(msg.vertices)} vertices, {len(msg.triangles)} triangles')
-    vertices, triangles = arrays_from_mesh(msg)
+            f'mesh is empty: {vertices.shape[0]} vertices, {triangles.shape[0]} triangles')
     vertices = as_point_array(vertices, dims=(3,), name='mesh vertices')
-    if triangles.max() >= vertices.shape[0]:
-        bad = int(np.argmax(triangles.max(axis=1) >= vertices.shape[0]))
+    if triangles.min() < 0 or triangles.max() >= vertices.shape[0]:
+        bad = int(np.argmax((triangles.max(axis=1) >= vertices.shape[0])
+                            | (triangles.min(axis=1) < 0)))
         raise InvalidShapeError(
             f'mesh triangle {bad} has vertex index {int(triangles[bad].max())}, '
             f'out of range for {vertices.shape[0]} vertices')
-    if header is None:
-        header = Header(frame_id=config.mesh_frame_id)
-    # Only the vertices used by a triangle belong to the surface.
-    return plan_from_shape(vertices[np.unique(triangles)], config, header)
+    # Only the vertices used by a triangle belong to the surface (a mask: no sort).
+    used = np.zeros(vertices.shape[0], dtype=bool)
+    used[triangles.ravel()] = True
+    return plan_from_shape(vertices[used], config, header, solver)
 
 
-def plan_from_shape(shape, config, header):
+def plan_cloud_points(points, header, config, solver=plan_grasp):
+    """
+    Plan a point cloud's finite (k, 3) *points*, header frame, outliers removed first.
+
+    With ``config.cloud_outlier_filter`` the statistical outlier filter
+    (:func:`~grasp_planner_ros.core.clouds.remove_outliers`) runs before the hull.
+
+    Raises
+    ------
+    InvalidShapeError
+        No points, or more than ``max_vertices``.
+
+    """
+    _check_size(points.shape[0], 'point cloud', config)
+    if not points.shape[0]:
+        raise InvalidShapeError('point cloud has no finite points')
+    if config.cloud_outlier_filter:
+        points = remove_outliers(points, neighbours=config.cloud_outlier_neighbours,
+                                 std_ratio=config.cloud_outlier_std_ratio)
+    return plan_from_shape(points, config, header, solver)
+
+
+def plan_from_shape(shape, config, header, solver=plan_grasp):
     """
     Plan a shape from :func:`~grasp_planner_ros.core.shapes.load_shape`, build the messages.
 
@@ -395,6 +419,8 @@ def plan_from_shape(shape, config, header):
         Planner settings.
     header : std_msgs.msg.Header
         Frame and stamp of the outputs.
+    solver : callable
+        :func:`~grasp_planner_ros.plan_grasp` or a stand-in with its signature.
 
     Raises
     ------
@@ -406,8 +432,8 @@ def plan_from_shape(shape, config, header):
         _check_size(len(shape.vertices), 'mesh', config)
     else:
         _check_size(len(shape), 'shape', config)
-    result = plan_grasp(shape, fingers=config.fingers, friction=config.friction,
-                        norm=config.norm)
+    result = solver(shape, fingers=config.fingers, friction=config.friction,
+                    norm=config.norm)
     if result.dimension == 2:
         return _output_planar(result, np.zeros(3), np.eye(3), copy_header(header), config)
     return output_from_result(result, copy_header(header), config)
@@ -426,26 +452,25 @@ def _output_planar(planar, origin, axes, header, config):
     result = replace(planar,
                      contacts=frozen_array(lift(planar.contacts)),
                      normals=frozen_array(turn(planar.normals)),
-                     grip_center=frozen_array(lift(planar.grip_center[None, :])[0]))
-    out = output_from_result(result, header, config, grip_normal=normal)
+                     grip_center=frozen_array(lift(planar.grip_center[None, :])[0]),
+                     prism_axis=frozen_array(normal))
+    out = output_from_result(result, header, config)
     return replace(out, planar_result=planar, plane_axes=frozen_array(axes))
 
 
-def output_from_result(result, header, config, grip_normal=None):
+def output_from_result(result, header, config):
     """
-    Build the PoseArray (and the MarkerArray, lazily) of a 3-D-coordinate *result*.
+    Build the PoseArray, the hand pose and (lazily) the MarkerArray of a 3-D *result*.
 
     Parameters
     ----------
     result : GraspResult
-        Contacts, normals and grip center as (k, 3), (k, 3), (3,), header frame.
+        Contacts, normals and grip center as (k, 3), (k, 3), (3,), header frame, and
+        ``prism_axis`` the grip-plane normal, +z of every pose.
     header : std_msgs.msg.Header
         Frame and stamp of the outputs.
     config : PlannerConfig
         Planner settings (marker size).
-    grip_normal : (3,) float array, optional
-        +z of every pose; the result's prism axis when omitted, or (two fingers on a solid,
-        which has no prism) the frame axis least aligned with the chord, made normal to it.
 
     Raises
     ------
@@ -455,11 +480,11 @@ def output_from_result(result, header, config, grip_normal=None):
     """
     contacts = np.asarray(result.contacts, dtype=np.float64)
     pushes = np.asarray(result.normals, dtype=np.float64)
-    if grip_normal is None:
-        grip_normal = _default_grip_normal(result, pushes)
-    grip_normal = np.asarray(grip_normal, dtype=np.float64)
-    grip_normal = grip_normal / np.linalg.norm(grip_normal)
     center = np.asarray(result.grip_center, dtype=np.float64)
+    if result.prism_axis is None:
+        raise DegenerateShapeError('planner returned a grasp without a grip normal')
+    grip_normal = np.asarray(result.prism_axis, dtype=np.float64)
+    grip_normal = grip_normal / np.linalg.norm(grip_normal)
     if not (np.isfinite(contacts).all() and np.isfinite(pushes).all()
             and np.isfinite(center).all() and np.isfinite(grip_normal).all()):
         raise DegenerateShapeError('planner returned a non-finite grasp; nothing published')
@@ -468,13 +493,5 @@ def output_from_result(result, header, config, grip_normal=None):
                       poses=[pose_from_frame(c, r) for c, r in zip(contacts, rotations)])
     builder = partial(grasp_markers, result, contacts, rotations, center, grip_normal,
                       copy_header(header), config.marker_scale)
-    return PlanOutput(result=result, poses=poses, grip_normal=frozen_array(grip_normal),
-                      marker_builder=builder)
-
-
-def _default_grip_normal(result, pushes):
-    """Return the prism axis, or for a two-finger solid grasp an axis normal to the chord."""
-    if result.prism_axis is not None:
-        return np.asarray(result.prism_axis, dtype=np.float64)
-    axis = _axis_least_aligned(pushes[0])
-    return axis - (axis @ pushes[0]) * pushes[0]
+    return PlanOutput(result=result, poses=poses, pose=hand_pose(result, copy_header(header)),
+                      grip_normal=frozen_array(grip_normal), marker_builder=builder)

@@ -13,51 +13,70 @@
 # limitations under the License.
 
 """
-The ``grasp_planner`` rclpy node: shapes in, contact poses and RViz markers out.
+The ``grasp_planner`` rclpy node: shapes in, contact poses, a hand pose and markers out.
 
 Topics (relative names, so remapping and namespaces work):
 
-- subscribes ``object_mesh`` (shape_msgs/Mesh, frame from ``mesh_frame_id``) and
-  ``object_polygon`` (geometry_msgs/PolygonStamped, points in any plane of its frame);
-- publishes ``grasp_contacts`` (geometry_msgs/PoseArray) and ``grasp_markers``
-  (visualization_msgs/MarkerArray), latched;
+- subscribes ``object_mesh`` (shape_msgs/Mesh, frame from ``mesh_frame_id``),
+  ``object_polygon`` (geometry_msgs/PolygonStamped, points in any plane of its frame) and
+  ``object_cloud`` (sensor_msgs/PointCloud2, float x, y, z fields), all ``raw=True``: the
+  worker parses the serialized bytes itself (:mod:`~grasp_planner_ros.ros.cdr`);
+- publishes ``grasp_contacts`` (geometry_msgs/PoseArray), ``grasp_pose``
+  (geometry_msgs/PoseStamped) and ``grasp_markers`` (visualization_msgs/MarkerArray),
+  latched, and ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) at 1 Hz;
 - serves ``~/plan`` (std_srvs/Trigger): plan the latest shape (or ``mesh_file``).
 
 All geometry lives in :mod:`grasp_planner_ros.ros.conversions` and the core, and the
 parameters are declared in :mod:`grasp_planner_ros.ros.params`; this module only wires
-parameters, QoS and callbacks.
+parameters, QoS, threads and callbacks.
 """
 
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 import json
 import sys
 import threading
+import time
 
-from geometry_msgs.msg import PolygonStamped, PoseArray
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PolygonStamped, PoseArray, PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_policy_name_from_kind, QoSProfile,
+                       ReliabilityPolicy)
+from rclpy.task import Future
+from sensor_msgs.msg import PointCloud2
 from shape_msgs.msg import Mesh
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from .conversions import plan_from_message, plan_from_shape
+from . import cdr
+from .conversions import plan_from_bytes, plan_from_shape
+from .diagnostics import diagnostic_array, PlannerStats
 from .markers import clear_markers
 from .params import (config_from_parameters, find_default_config, PARAMETER_FIELDS,
                      PARAMETERS, parameters_from_config, PlannerConfig, read_parameter_file,
                      SCHEMA)
 from ..core.errors import GraspPlanningError
+from ..core.planner import plan_grasp
 from ..core.shapes import load_shape
 
-__all__ = ['GraspPlannerNode', 'OUTPUT_QOS', 'input_qos', 'output_qos', 'create_executor',
-           'main', 'NODE_NAME']
+__all__ = ['GraspPlannerNode', 'OUTPUT_QOS', 'INPUTS', 'input_qos', 'output_qos',
+           'create_executor', 'main', 'NODE_NAME']
 
 NODE_NAME = 'grasp_planner'
+
+#: The input topics: (relative name, message class, type name).
+INPUTS = (('object_mesh', Mesh, cdr.MESH_TYPE),
+          ('object_polygon', PolygonStamped, cdr.POLYGON_TYPE),
+          ('object_cloud', PointCloud2, cdr.CLOUD_TYPE))
 
 #: Results are state, not a stream: RELIABLE + TRANSIENT_LOCAL with depth 1 latches the
 #: latest grasp, so a late subscriber (RViz, the next pipeline step) gets it on connect.
@@ -65,14 +84,23 @@ OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+#: ``/diagnostics`` as diagnostic_updater publishes it: reliable, volatile, depth 10.
+DIAGNOSTICS_QOS = QoSProfile(depth=10)
+
+#: Diagnostics period (s): 1 Hz, what robot monitors expect.
+DIAGNOSTICS_PERIOD_S = 1.0
+
 #: Marker in the worker's queue for "re-plan the latest shape with the current parameters".
 _REPLAN = object()
 
 #: Longest wait for the worker to finish its current plan when the node is destroyed (s).
 _WORKER_JOIN_S = 5.0
 
-_NO_SHAPE = ('nothing to plan: no shape received on object_mesh or object_polygon '
-             'and mesh_file is empty')
+_NO_SHAPE = ('nothing to plan: no shape received on object_mesh, object_polygon or '
+             'object_cloud and mesh_file is empty')
+
+_RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+                'best_effort': ReliabilityPolicy.BEST_EFFORT}
 
 
 def output_qos(depth):
@@ -87,17 +115,18 @@ def output_qos(depth):
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def input_qos(depth):
+def input_qos(depth, reliability='reliable'):
     """
-    Return the input QoS: RELIABLE, VOLATILE, KEEP_LAST(*depth*).
+    Return the input QoS: *reliability* (``input_reliability``), VOLATILE, KEEP_LAST(*depth*).
 
-    Reliable so a shape published once is not lost; keep-last with a small depth so that a
-    planner falling behind (large meshes) drops stale shapes instead of queueing them, while
-    a burst of a fast stream (100 Hz polygons) is absorbed.  VOLATILE matches both volatile
-    and transient-local publishers.
+    RELIABLE so a shape published once is not lost; it matches reliable publishers only.
+    BEST_EFFORT matches both kinds, as sensor drivers (sensor-data QoS) need.  Keep-last with
+    a small depth so that a planner falling behind (large meshes) drops stale shapes instead
+    of queueing them, while a burst of a fast stream (100 Hz polygons) is absorbed.
+    VOLATILE matches both volatile and transient-local publishers.
     """
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE,
+                      reliability=_RELIABILITY[reliability],
                       durability=DurabilityPolicy.VOLATILE)
 
 
@@ -105,7 +134,7 @@ def create_executor(context=None):
     """
     Return the executor :func:`main` spins the node with (tests spin the same one).
 
-    Planning runs on the node's worker thread, so one executor thread suffices for the
+    Planning runs on the node's worker threads, so one executor thread suffices for the
     subscriptions, ``~/plan`` and the parameter services (see :class:`GraspPlannerNode`);
     it keeps up with a 100 Hz stream, where rclpy's MultiThreadedExecutor dropped a fifth
     of it on two cores.
@@ -117,6 +146,13 @@ class GraspPlannerNode(Node):
     """
     Plan optimum grasps of the shapes it receives and publish them as poses and markers.
 
+    Concurrency: the executor's callbacks never plan.  A subscription callback queues the
+    message's bytes; one worker thread parses, plans and publishes queued messages and
+    re-plans, in order.  ``~/plan`` is a coroutine: it hands its plan to a second thread
+    and awaits it, so the executor goes on serving subscriptions and parameter services.
+    Every exception in planning is caught, logged in one line and counted (diagnostics);
+    neither thread can end before the node is destroyed.
+
     Parameters
     ----------
     node_name : str
@@ -125,6 +161,9 @@ class GraspPlannerNode(Node):
         Parameter file supplying the declared defaults; None searches the usual places
         (:func:`~grasp_planner_ros.ros.params.find_default_config`), False uses the
         built-in defaults only.
+    solver : callable
+        :func:`~grasp_planner_ros.plan_grasp` (the default) or a stand-in with its
+        signature (tests inject failing and slow ones).
     **kwargs
         Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ...).
 
@@ -135,25 +174,25 @@ class GraspPlannerNode(Node):
 
     """
 
-    def __init__(self, node_name=NODE_NAME, default_config=None, **kwargs):
+    def __init__(self, node_name=NODE_NAME, default_config=None, solver=plan_grasp,
+                 **kwargs):
         """Declare parameters, create the interfaces, and plan ``mesh_file`` if set."""
         super().__init__(node_name, **kwargs)
         self._declare_parameters(default_config)
         self._config = self._read_config()
+        self._solver = solver
+        self.stats = PlannerStats()
         self._lock = threading.Lock()          # guards _latest and _mesh_cache
-        self._publish_lock = threading.Lock()  # keeps poses and markers of one plan together
-        self._latest = None                    # (topic, msg, header or None)
+        self._publish_lock = threading.Lock()  # keeps the outputs of one plan together
+        self._latest = None                    # (topic, type name, bytes, stamp or None)
         self._mesh_cache = (None, None)        # (mesh_file, loaded shape)
-        self._jobs = deque()                   # (topic, msg, stamp) or _REPLAN, oldest first
+        self._jobs = deque()                   # input tuples or _REPLAN, oldest first
         self._jobs_ready = threading.Condition()
         self._stopping = False
-        # Concurrency: subscription callbacks only queue the message; one worker thread plans
-        # queued messages and re-plans in order and publishes (rclpy publishers are thread
-        # safe).  So planning a large mesh never blocks the executor: ~/plan and the
-        # parameter services stay responsive under any executor, including the
-        # single-threaded one of create_executor() that main() uses.
         self._worker = threading.Thread(target=self._work, name='grasp_planner_worker',
                                         daemon=True)
+        self._service_pool = ThreadPoolExecutor(max_workers=1,
+                                                thread_name_prefix='grasp_planner_service')
         self._create_interfaces()
         self._worker.start()
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -162,20 +201,37 @@ class GraspPlannerNode(Node):
             self._submit(_REPLAN)
 
     def _create_interfaces(self):
-        """Create the latched publishers, the input subscriptions and ``~/plan``."""
+        """Create the publishers, the raw input subscriptions, ``~/plan`` and the timer."""
         out_qos = output_qos(self._config.output_queue_depth)
         self._contacts_pub = self.create_publisher(PoseArray, 'grasp_contacts', out_qos)
+        self._pose_pub = self.create_publisher(PoseStamped, 'grasp_pose', out_qos)
         self._markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', out_qos)
-        in_qos = input_qos(self._config.input_queue_depth)
-        self._mesh_sub = self.create_subscription(Mesh, 'object_mesh', self._on_mesh, in_qos)
-        self._polygon_sub = self.create_subscription(
-            PolygonStamped, 'object_polygon', self._on_polygon, in_qos)
-        # ~/plan plans its own shape in its callback, so it never waits behind the queue;
-        # its own group keeps it apart from the subscriptions under a multi-threaded
-        # executor (the default group is mutually exclusive).
-        self._service_group = MutuallyExclusiveCallbackGroup()
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                      DIAGNOSTICS_QOS)
+        in_qos = input_qos(self._config.input_queue_depth, self._config.input_reliability)
+        self._subs = [self._subscribe(topic, cls, msgtype, in_qos)
+                      for topic, cls, msgtype in INPUTS]
+        # A guard condition the service thread triggers when a plan is done, so that the
+        # executor wakes and resumes the awaiting ~/plan coroutine.  Reentrant: several
+        # calls may wait at once.
+        self._plan_done = self.create_guard_condition(lambda: None)
         self._plan_srv = self.create_service(Trigger, '~/plan', self._on_plan,
-                                             callback_group=self._service_group)
+                                             callback_group=ReentrantCallbackGroup())
+        self._timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+
+    def _subscribe(self, topic, cls, msgtype, qos):
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=partial(self._on_incompatible_qos, topic))
+        return self.create_subscription(cls, topic, partial(self._on_input, topic, msgtype),
+                                        qos, event_callbacks=events, raw=True)
+
+    def _on_incompatible_qos(self, topic, info):
+        self.get_logger().warning(
+            f'{topic}: a publisher offers QoS incompatible with this subscription '
+            f'(policy {qos_policy_name_from_kind(info.last_policy_kind)}); its messages never '
+            'arrive.  A '
+            'best-effort (sensor-data) publisher needs input_reliability:=best_effort',
+            throttle_duration_sec=5.0)
 
     @property
     def config(self):
@@ -226,20 +282,15 @@ class GraspPlannerNode(Node):
                 self._markers_pub.publish(clear_markers(Header(frame_id=old.mesh_frame_id)))
         self._submit(_REPLAN)
 
-    # -- planning --------------------------------------------------------------------------
+    # -- inputs ----------------------------------------------------------------------------
 
-    def _on_polygon(self, msg):
-        self._receive(self._polygon_sub.topic_name, msg, None)
-
-    def _on_mesh(self, msg):
+    def _on_input(self, topic, msgtype, data):
         # A Mesh has no header: stamp it with the receive time, in mesh_frame_id.
-        stamp = self.get_clock().now().to_msg()
-        self._receive(self._mesh_sub.topic_name, msg, stamp)
-
-    def _receive(self, topic, msg, stamp):
+        stamp = self.get_clock().now().to_msg() if msgtype == cdr.MESH_TYPE else None
+        job = (topic, msgtype, data, stamp)
         with self._lock:
-            self._latest = (topic, msg, stamp)
-        self._submit((topic, msg, stamp))
+            self._latest = job
+        self._submit(job)
 
     def _submit(self, job):
         """Queue *job* for the worker; drop the oldest message beyond the input depth."""
@@ -255,10 +306,18 @@ class GraspPlannerNode(Node):
                         break
             self._jobs_ready.notify()
         if dropped is not None:
+            self.stats.record_drop()
             self.get_logger().warning(
                 f'{dropped}: planner behind by more than input_queue_depth='
                 f'{self._config.input_queue_depth} messages, dropped the oldest',
                 throttle_duration_sec=1.0)
+
+    def queue_depth(self):
+        """Return how many inputs wait for the worker now."""
+        with self._jobs_ready:
+            return sum(1 for j in self._jobs if j is not _REPLAN)
+
+    # -- the worker ------------------------------------------------------------------------
 
     def _work(self):
         """Worker thread: plan queued messages and re-plans, in order, until destroyed."""
@@ -270,36 +329,47 @@ class GraspPlannerNode(Node):
                     return
                 job = self._jobs.popleft()
             if job is _REPLAN:
-                self._on_replan()
-                continue
-            topic, msg, stamp = job
-            try:
-                self._plan_and_publish(self._config, topic, msg, stamp)
-            except GraspPlanningError as exc:
-                self.get_logger().warning(f'{topic}: bad shape, nothing published: {exc}')
-            except Exception as exc:  # noqa: B902 - the worker must outlive any failure
-                self._unexpected(f'{topic}: planning failed, nothing published', exc)
+                config = self._config
+                self._attempt(f're-plan of {config.mesh_file or "the latest shape"}',
+                              self._plan_latest, config)
+            else:
+                self._attempt(job[0], self._plan_input, self._config, job)
 
-    def _unexpected(self, what, exc):
-        """Log an unexpected exception in one line (type and message); the node goes on."""
-        if not self._stopping:
-            self.get_logger().error(f'{what}: {type(exc).__name__}: {exc}')
+    def _attempt(self, what, plan, *args):
+        """
+        Run ``plan(*args)``, timed and counted; return ``(output or None, error or None)``.
 
-    def destroy_node(self):
-        """Stop the worker thread, then destroy the node."""
-        with self._jobs_ready:
-            self._stopping = True
-            self._jobs_ready.notify()
-        if self._worker.is_alive() and self._worker is not threading.current_thread():
-            self._worker.join(timeout=_WORKER_JOIN_S)
-        return super().destroy_node()
+        A bad input is a warning, anything else an error: logged in one line and counted,
+        never raised, so neither planning thread can die of it.
+        """
+        start = time.perf_counter()
+        try:
+            out = plan(*args)
+        except GraspPlanningError as exc:
+            self.stats.record_rejection(exc)
+            self._log(what, exc, self.get_logger().warning)
+            return None, str(exc)
+        except Exception as exc:  # noqa: B902 - the node must outlive any failure
+            self.stats.record_failure(exc)
+            self._log(what, exc, self.get_logger().error)
+            return None, f'planning failed: {type(exc).__name__}: {exc}'
+        if out is not None:
+            self.stats.record_plan((time.perf_counter() - start) * 1e3, out.result)
+        return out, None
 
-    def _plan_and_publish(self, config, topic, msg, stamp):
-        if stamp is None:
-            out = plan_from_message(msg, config)
-        else:
-            out = plan_from_message(msg, config, Header(frame_id=config.mesh_frame_id,
-                                                        stamp=stamp))
+    def _log(self, what, exc, log):
+        """Log a failure in one line; silent once the node or its context is shutting down."""
+        if self._stopping or not self.context.ok():
+            return
+        kind = 'bad input' if isinstance(exc, GraspPlanningError) else 'planning failed'
+        log(f'{what}: {kind}, nothing published: {type(exc).__name__}: {exc}')
+
+    def _plan_input(self, config, job):
+        topic, msgtype, data, stamp = job
+        header = None
+        if stamp is not None:
+            header = Header(frame_id=config.mesh_frame_id, stamp=stamp)
+        out = plan_from_bytes(msgtype, data, config, header, solver=self._solver)
         self._publish(out, config)
         return out
 
@@ -311,7 +381,7 @@ class GraspPlannerNode(Node):
             with self._lock:
                 self._mesh_cache = (config.mesh_file, shape)
         header = Header(frame_id=config.mesh_frame_id, stamp=self.get_clock().now().to_msg())
-        out = plan_from_shape(shape, config, header)
+        out = plan_from_shape(shape, config, header, solver=self._solver)
         self._publish(out, config)
         return out
 
@@ -323,42 +393,57 @@ class GraspPlannerNode(Node):
             latest = self._latest
         if latest is None:
             return None
-        return self._plan_and_publish(config, *latest)
+        return self._plan_input(config, latest)
 
     def _publish(self, out, config):
         with self._publish_lock:
             self._contacts_pub.publish(out.poses)
+            self._pose_pub.publish(out.pose)
             if config.publish_markers:
                 self._markers_pub.publish(out.markers)
 
-    def _on_replan(self):
-        config = self._config
-        source = config.mesh_file or 'the latest shape'
-        try:
-            self._plan_latest(config)
-        except GraspPlanningError as exc:
-            self.get_logger().warning(f're-plan of {source} failed, nothing published: {exc}')
-        except Exception as exc:  # noqa: B902 - the worker must outlive any failure
-            self._unexpected(f're-plan of {source} failed, nothing published', exc)
+    # -- ~/plan and diagnostics ------------------------------------------------------------
 
-    def _on_plan(self, request, response):
-        config = self._config
-        try:
-            out = self._plan_latest(config)
-        except GraspPlanningError as exc:
-            response.success, response.message = False, str(exc)
-            return response
-        except Exception as exc:  # noqa: B902 - a failed reply, never a crashed process
-            self._unexpected('~/plan failed', exc)
-            response.success = False
-            response.message = f'planning failed: {type(exc).__name__}: {exc}'
-            return response
-        if out is None:
+    async def _on_plan(self, request, response):
+        """Plan on the service thread and await it: the executor is never blocked."""
+        done = Future()
+        planned = self._service_pool.submit(self._attempt, '~/plan', self._plan_latest,
+                                            self._config)
+        planned.add_done_callback(partial(self._service_done, done))
+        out, error = await done
+        if error is not None:
+            response.success, response.message = False, error
+        elif out is None:
             response.success, response.message = False, _NO_SHAPE
         else:
             response.success = True
             response.message = json.dumps(out.result.to_dict())
         return response
+
+    def _service_done(self, done, planned):
+        """Service thread: hand the plan to the awaiting coroutine and wake the executor."""
+        if planned.cancelled():
+            done.set_result((None, 'the node is shutting down'))
+        elif planned.exception() is not None:   # only BaseException escapes _attempt
+            done.set_result((None, f'planning failed: {planned.exception()!r}'))
+        else:
+            done.set_result(planned.result())
+        self._plan_done.trigger()
+
+    def _publish_diagnostics(self):
+        self._diagnostics_pub.publish(diagnostic_array(
+            self.stats, self.get_fully_qualified_name(), self.get_clock().now().to_msg(),
+            self.queue_depth()))
+
+    def destroy_node(self):
+        """Stop the worker threads, then destroy the node."""
+        with self._jobs_ready:
+            self._stopping = True
+            self._jobs_ready.notify()
+        if self._worker.is_alive() and self._worker is not threading.current_thread():
+            self._worker.join(timeout=_WORKER_JOIN_S)
+        self._service_pool.shutdown(wait=False, cancel_futures=True)
+        return super().destroy_node()
 
 
 def main(args=None):

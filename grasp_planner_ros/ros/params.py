@@ -44,15 +44,18 @@ from typing import Callable, Optional
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 
+from ..core.clouds import DEFAULT_NEIGHBOURS, DEFAULT_STD_RATIO
 from ..core.errors import InvalidParameterError
 from ..core.tolerances import REL_PLANARITY
-from ..core.validation import (check_fingers, check_friction, check_norm, FINGER_COUNTS,
-                               MIN_FRICTION, NORMS)
+from ..core.validation import (check_fingers, check_friction, check_neighbours, check_norm,
+                               check_std_ratio, FINGER_COUNTS, MAX_NEIGHBOURS, MIN_FRICTION,
+                               NORMS)
 
 __all__ = [
     'PACKAGE_NAME',
     'ParameterSpec',
     'PARAMETERS',
+    'INPUT_RELIABILITIES',
     'SCHEMA',
     'PARAMETER_FIELDS',
     'PlannerConfig',
@@ -70,6 +73,9 @@ PACKAGE_NAME = 'grasp_planner_ros'
 
 _ROS_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
               float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+#: Values of ``input_reliability``.
+INPUT_RELIABILITIES = ('reliable', 'best_effort')
+
 _TYPE_WORDS = {bool: 'true or false', int: 'an integer', float: 'a floating-point number',
                str: 'a string'}
 
@@ -281,7 +287,8 @@ PARAMETERS = (
     ParameterSpec(
         'max_vertices', int, 200000, field='max_vertices', minimum=3, maximum=100000000,
         option=True, metavar='N',
-        description='Inputs with more vertices (polygon points, mesh vertices) are '
+        description='Inputs with more vertices (polygon points, mesh vertices, cloud '
+                    'points) are '
                     'rejected with a warning.'),
     ParameterSpec(
         'planarity_tolerance', float, REL_PLANARITY, field='planarity_tolerance',
@@ -289,12 +296,34 @@ PARAMETERS = (
         description='Out-of-plane distance allowed for polygon points, relative to the '
                     'polygon radius (dimensionless; float32 rounding is always allowed).'),
     ParameterSpec(
+        'cloud_outlier_filter', bool, True, field='cloud_outlier_filter', option=True,
+        description='Remove statistical outliers (flying pixels) from object_cloud points '
+                    'before planning: a point goes when its mean distance to its '
+                    'cloud_outlier_neighbours nearest points exceeds the mean of those '
+                    'distances by cloud_outlier_std_ratio standard deviations.'),
+    ParameterSpec(
+        'cloud_outlier_neighbours', int, DEFAULT_NEIGHBOURS, field='cloud_outlier_neighbours',
+        minimum=1, maximum=MAX_NEIGHBOURS, rule=check_neighbours, option=True, metavar='K',
+        description='Neighbours of the outlier filter (points).'),
+    ParameterSpec(
+        'cloud_outlier_std_ratio', float, DEFAULT_STD_RATIO, field='cloud_outlier_std_ratio',
+        minimum=0.0, rule=check_std_ratio, rule_text='greater than 0, finite', option=True,
+        metavar='RATIO',
+        description='Standard-deviation ratio of the outlier filter (dimensionless); '
+                    'smaller removes more.'),
+    ParameterSpec(
         'publish_markers', bool, True, field='publish_markers', option=True,
         description='Publish RViz markers on grasp_markers (in a bag: write them).'),
     ParameterSpec(
         'marker_scale', float, 0.0, field='marker_scale', minimum=0.0, maximum=1000.0,
         option=True, metavar='METRES',
         description='Marker size in metres (input units); 0 sizes them from the grasp.'),
+    ParameterSpec(
+        'input_reliability', str, 'reliable', field='input_reliability',
+        choices=INPUT_RELIABILITIES, read_only=True,
+        description="QoS reliability of the input subscriptions: 'reliable' matches "
+                    "reliable publishers only; 'best_effort' matches both kinds (use it "
+                    'for sensor-data publishers, which are best effort).'),
     ParameterSpec(
         'input_queue_depth', int, 10, field='input_queue_depth', minimum=1, maximum=1000,
         read_only=True,

@@ -1,0 +1,97 @@
+# Copyright 2026 grasp_planner_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Poses as messages: finger frames (``grasp_contacts``) and the hand pose (``grasp_pose``).
+
+Finger poses: position = contact point, +x along the finger's push direction (the inward
+normal), +z along the grip-plane normal, +y = z cross x.  The hand pose is
+:func:`grasp_planner_ros.core.pose.hand_frame`.  Rotations go through the core's
+quaternion functions (:mod:`grasp_planner_ros.core.pose`).
+"""
+
+import math
+
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+import numpy as np
+
+from ..core.errors import DegenerateShapeError
+from ..core.pose import matrix_from_quaternion, quaternion_from_matrix
+from ..core.tolerances import ANGLE_TOL
+
+__all__ = ['pose_from_frame', 'pose_from_quaternion', 'frame_from_pose', 'grasp_from_poses',
+           'finger_frame', 'hand_pose']
+
+
+def pose_from_quaternion(position, quaternion):
+    """Return a ``geometry_msgs/Pose`` from a (3,) position and an (x, y, z, w) quaternion."""
+    p, q = position, quaternion
+    return Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                       w=float(q[3])))
+
+
+def pose_from_frame(position, rotation):
+    """Return a ``geometry_msgs/Pose`` from a (3,) position and a (3, 3) rotation matrix."""
+    return pose_from_quaternion(position, quaternion_from_matrix(rotation))
+
+
+def frame_from_pose(pose):
+    """Return ``(position (3,), rotation (3, 3))`` of a ``geometry_msgs/Pose``."""
+    o = pose.orientation
+    position = np.array([pose.position.x, pose.position.y, pose.position.z])
+    return position, matrix_from_quaternion((o.x, o.y, o.z, o.w))
+
+
+def grasp_from_poses(msg):
+    """Return ``(contacts, push_directions, grip_normals)``, each (k, 3), of a PoseArray."""
+    frames = [frame_from_pose(p) for p in msg.poses]
+    contacts = np.array([f[0] for f in frames]).reshape(-1, 3)
+    rotations = np.array([f[1] for f in frames]).reshape(-1, 3, 3)
+    return contacts, rotations[:, :, 0], rotations[:, :, 2]
+
+
+def hand_pose(result, header):
+    """Return the ``geometry_msgs/PoseStamped`` of ``result.grasp_pose`` in *header*'s frame."""
+    position, quaternion = result.grasp_pose
+    return PoseStamped(header=header, pose=pose_from_quaternion(position, quaternion))
+
+
+def finger_frame(push, grip_normal):
+    """
+    Return the (3, 3) rotation with columns x = push (made normal to z), y, z = grip_normal.
+
+    Raises
+    ------
+    DegenerateShapeError
+        If the push direction is parallel to the grip normal, or the grip normal is zero or
+        not finite.
+
+    """
+    # Three-vectors in plain floats: numpy's per-call overhead would dominate here.
+    zx, zy, zz = (float(c) for c in grip_normal)
+    scale = math.sqrt(zx * zx + zy * zy + zz * zz)
+    if not 0.0 < scale < math.inf:
+        raise DegenerateShapeError(f'grip normal must be a finite non-zero vector, got '
+                                   f'({zx:g}, {zy:g}, {zz:g})')
+    zx, zy, zz = zx / scale, zy / scale, zz / scale
+    px, py, pz = (float(c) for c in push)
+    along = px * zx + py * zy + pz * zz
+    xx, xy, xz = px - along * zx, py - along * zy, pz - along * zz
+    length = math.sqrt(xx * xx + xy * xy + xz * xz)
+    if not length > ANGLE_TOL:
+        raise DegenerateShapeError('finger push direction is parallel to the grip normal')
+    xx, xy, xz = xx / length, xy / length, xz / length
+    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+    return np.array([[xx, yx, zx], [xy, yy, zy], [xz, yz, zz]])
