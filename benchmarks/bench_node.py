@@ -15,19 +15,47 @@
 """
 End-to-end latency and sustained rate of the grasp_planner node over real DDS.
 
-Starts the installed ``grasp_planner`` and a plain rclpy echo node (this script with
-``--echo``) as subprocesses, publishes shapes from this process and times the round trip:
-shape published -> PoseArray (or echoed shape) received.  Writes
-``docs/bench_node.md``.  Usage: ``python benchmarks/bench_node.py [--quick]``.
+Usage: ``.venv/bin/python benchmarks/bench_node.py [--quick] [--count N] [--seconds S]
+[--out PATH]``.  The full run writes ``docs/bench_node.md``; ``--quick`` (10 messages,
+5 s streams) only prints, unless ``--out`` is given.
+
+Starts the installed ``grasp_planner`` (one fresh process per phase, so that its
+``/diagnostics`` counters belong to that phase alone) and a raw echo process (this script
+with ``--echo``: ``raw=True`` subscriptions that republish the bytes unchanged, the
+transport floor), and publishes from this process.  Every shape is serialized once with
+``rclpy.serialization.serialize_message`` before anything is timed and published as
+``bytes``, so rclpy's message conversion on the publishing side is not counted; the
+sustained streams patch the header stamp into a copy of those bytes (no serialization).
+
+Latency: one message at a time, shape bytes published -> ``grasp_contacts`` (PoseArray)
+received here; before the next message the node's ``grasp_markers`` must have arrived too,
+so the node is idle when each message is sent.  In the same loop, interleaved, this process
+times the core plan (``plan_grasp`` on the float64 arrays the node plans), the node's own
+parse + plan (``plan_from_bytes``) and its stages, and the echo round trip of the same bytes.
+
+Shapes: the Stanford bunny (``../shared/meshes/stanford-bunny.obj`` beside the repository,
+skipped with a message when missing) as a Mesh, a 200-vertex polygon, and a 20,000-point
+float32 cloud (point_step 12) sampled on the bunny's surface (on an ellipsoid when the
+bunny is missing), with the node's outlier filter on (default) and off.
+
+Sustained: 200-vertex polygons at 100 Hz and 20,000-point clouds at 30 Hz (filter on and
+off), sleep-corrected against an absolute schedule; PoseArrays received are counted by
+stamp against those sent, and the node's ``/diagnostics`` is read after the stream.
 """
 
 import argparse
+import datetime
+from importlib import metadata
 import os
-import shutil
+from pathlib import Path
+import platform
+import shlex
 import signal
 import statistics
+import struct
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -35,41 +63,70 @@ if '--echo' not in sys.argv:    # the echo subprocess inherits the parent's doma
     os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 90 + 10)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
-from builtin_interfaces.msg import Time  # noqa: E402
+from _bench_rows import git_describe  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PolygonStamped, PoseArray  # noqa: E402
 from grasp_planner_ros import plan_grasp  # noqa: E402
-from grasp_planner_ros.ros.conversions import (mesh_from_arrays, plan_from_message,  # noqa: E402
-                                               polygon_from_points)
-from grasp_planner_ros.ros.node import input_qos, output_qos  # noqa: E402
+from grasp_planner_ros.core.clouds import remove_outliers  # noqa: E402
+from grasp_planner_ros.ros import cdr  # noqa: E402
+from grasp_planner_ros.ros.conversions import (cloud_from_points, mesh_from_arrays,  # noqa: E402
+                                               plan_from_bytes, polygon_from_points)
+from grasp_planner_ros.ros.node import DIAGNOSTICS_QOS, input_qos, output_qos  # noqa: E402
 from grasp_planner_ros.ros.params import PlannerConfig  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
 from shape_msgs.msg import Mesh  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-BUNNY = os.path.join(HERE, '..', '..', 'shared', 'meshes', 'stanford-bunny.obj')
-#: Longest wait for one reply, and for the subprocesses to come up (generous: a fresh
-#: process pays the numpy, scipy and rclpy imports, more on a loaded or slow machine).
+ROOT = Path(__file__).resolve().parents[1]
+BUNNY = ROOT.parent / 'shared' / 'meshes' / 'stanford-bunny.obj'
+DOC = ROOT / 'docs' / 'bench_node.md'
+
+#: Longest wait for one reply, and for a subprocess to come up (generous: a fresh process
+#: pays the numpy, scipy and rclpy imports, more on a loaded or slow machine) or to exit.
 TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
-#: Output history of the node and of our subscription in this benchmark (messages).
+EXIT_TIMEOUT = 60.0
+#: After a stream, the wait for the last PoseArrays ends this long after the last arrival.
+QUIET_S = 5.0
+#: Untimed round trips before each latency series and each stream.
+WARMUP = 3
+#: The node's output_queue_depth and our subscriptions' depth (messages), in every phase.
 STREAM_DEPTH = 1000
+#: Points of the object cloud; polygon vertices.
+CLOUD_POINTS = 20000
+POLYGON_VERTICES = 200
+#: Targets: end-to-end <= RATIO x core for the mesh (and, by the same rule, the cloud);
+#: end-to-end <= core + POLYGON_SLACK_MS for the polygon.
+RATIO_TARGET = 1.3
+POLYGON_SLACK_MS = 0.5
+
+#: kind -> (input topic, message class, echo topic, CDR type name).
+KINDS = {
+    'mesh': ('object_mesh', Mesh, 'echo_mesh', cdr.MESH_TYPE),
+    'polygon': ('object_polygon', PolygonStamped, 'echo_polygon', cdr.POLYGON_TYPE),
+    'cloud': ('object_cloud', PointCloud2, 'echo_cloud', cdr.CLOUD_TYPE),
+}
+ECHO_NS = '/bench_echo'
+#: Stamp seconds of the sustained streams start here (the latency series use the shapes'
+#: own stamps), so a stream's PoseArrays are told apart from any other.
+STREAM_SEC = 100000
 
 
 class Echo(Node):
-    """Republish every shape unchanged: the transport cost of a same-size message."""
+    """Republish every shape's bytes unchanged: the transport cost of a same-size message."""
 
     def __init__(self):
-        """Echo object_polygon -> echo_polygon and object_mesh -> echo_mesh."""
+        """Echo object_<kind> -> echo_<kind> for the three kinds, raw bytes both ways."""
         super().__init__('echo')
-        pub_p = self.create_publisher(PolygonStamped, 'echo_polygon', input_qos(10))
-        pub_m = self.create_publisher(Mesh, 'echo_mesh', input_qos(10))
-        self.create_subscription(PolygonStamped, 'object_polygon', pub_p.publish,
-                                 input_qos(10))
-        self.create_subscription(Mesh, 'object_mesh', pub_m.publish, input_qos(10))
+        for topic, cls, echo_topic, _ in KINDS.values():
+            pub = self.create_publisher(cls, echo_topic, input_qos(10))
+            self.create_subscription(cls, topic, pub.publish, input_qos(10), raw=True)
 
 
 def run_echo():
@@ -85,66 +142,128 @@ def run_echo():
         rclpy.try_shutdown()
 
 
-class Client(Node):
-    """Publish shapes to the planner and the echo; record arrival times by stamp."""
+class Probe(Node):
+    """Publish serialized shapes into one namespace and record the replies' arrival times."""
 
-    def __init__(self):
-        """Create the publishers and the latched / echo subscriptions."""
-        super().__init__('bench_client')
+    def __init__(self, name, namespace, planner):
+        """
+        Create the input publishers and the reply subscriptions.
+
+        A planner probe subscribes ``grasp_contacts`` (PoseArray, deserialized for its
+        stamp), ``grasp_markers`` (raw: only its arrival counts) and ``/diagnostics``; an
+        echo probe the three echo topics (raw).
+        """
+        super().__init__(name)
+        self.namespace = namespace
         self.cond = threading.Condition()
-        self.arrived = {}            # (topic, sec, nanosec) -> monotonic time
-        self.pubs = {}
-        for ns in ('/bench_plan', '/bench_echo'):
-            self.pubs[ns, 'polygon'] = self.create_publisher(
-                PolygonStamped, f'{ns}/object_polygon', input_qos(10))
-            self.pubs[ns, 'mesh'] = self.create_publisher(Mesh, f'{ns}/object_mesh',
-                                                          input_qos(10))
-        # The node runs with output_queue_depth STREAM_DEPTH and so do we: with the default
-        # depth 1 a reliable writer overwrites a grasp this process has not taken yet, which
-        # would count our own slowness as the node's loss.
-        self.create_subscription(PoseArray, '/bench_plan/grasp_contacts',
-                                 lambda m: self._got('plan', m.header),
-                                 output_qos(STREAM_DEPTH))
-        self.create_subscription(PolygonStamped, '/bench_echo/echo_polygon',
-                                 lambda m: self._got('echo', m.header), input_qos(10))
-        self.create_subscription(Mesh, '/bench_echo/echo_mesh',
-                                 lambda m: self._got('echo', None), input_qos(10))
-        self.mesh_echo_count = 0
-        self.plan_count = 0
+        self.times = {}         # reply topic -> arrival times (perf_counter), in order
+        self.stamps = {}        # (sec, nanosec) of a PoseArray -> its first arrival time
+        self.diagnostics = []   # (arrival time, {key: value}) of this planner's status
+        self.pubs = {kind: self.create_publisher(cls, f'{namespace}/{topic}', input_qos(10))
+                     for kind, (topic, cls, _, _) in KINDS.items()}
+        self.subs = []
+        if planner:
+            # The node runs with output_queue_depth STREAM_DEPTH and so do we: a reliable
+            # keep-last writer overwrites a grasp this process has not acknowledged yet,
+            # which would count our own slowness as the node's loss.
+            self._listen('grasp_contacts', PoseArray, output_qos(STREAM_DEPTH), False)
+            self._listen('grasp_markers', MarkerArray, output_qos(STREAM_DEPTH), True)
+            self.status_name = f'{namespace}/grasp_planner: planning'
+            self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                     DIAGNOSTICS_QOS)
+        else:
+            for _, cls, echo_topic, _ in KINDS.values():
+                self._listen(echo_topic, cls, input_qos(10), True)
 
-    def _got(self, topic, header):
-        now = time.monotonic()
+    def _listen(self, topic, cls, qos, raw):
+        self.times[topic] = []
+        self.subs.append(self.create_subscription(
+            cls, f'{self.namespace}/{topic}', lambda msg: self._got(topic, msg, raw), qos,
+            raw=raw))
+
+    def _got(self, topic, msg, raw):
+        now = time.perf_counter()
         with self.cond:
-            if header is None:
-                self.mesh_echo_count += 1
-                self.arrived['echo', 'mesh', self.mesh_echo_count] = now
-            else:
-                self.arrived[topic, header.stamp.sec, header.stamp.nanosec] = now
-                if topic == 'plan':
-                    self.plan_count += 1
-                    self.arrived['plan', 'n', self.plan_count] = now
+            self.times[topic].append(now)
+            if not raw:
+                self.stamps.setdefault((msg.header.stamp.sec, msg.header.stamp.nanosec), now)
             self.cond.notify_all()
 
-    def wait_key(self, key, timeout=TIMEOUT):
-        """Wait for *key* to arrive; return its time or None."""
-        deadline = time.monotonic() + timeout
+    def _on_diagnostics(self, msg):
+        now = time.perf_counter()
+        for status in msg.status:
+            if status.name == self.status_name:
+                with self.cond:
+                    self.diagnostics.append((now, {kv.key: kv.value for kv in status.values}))
+                    self.cond.notify_all()
+
+    def count(self, topic):
+        """Return how many messages arrived on reply *topic* so far."""
         with self.cond:
-            while key not in self.arrived:
-                left = deadline - time.monotonic()
+            return len(self.times[topic])
+
+    def wait_for(self, predicate, timeout=TIMEOUT):
+        """Wait until ``predicate()`` (called under the lock) is true; return whether it is."""
+        deadline = time.perf_counter() + timeout
+        with self.cond:
+            while not predicate():
+                left = deadline - time.perf_counter()
                 if left <= 0:
-                    return None
+                    return False
                 self.cond.wait(left)
-            return self.arrived[key]
+            return True
 
-    def connected(self):
-        """Whether both subprocess nodes subscribe to our inputs."""
-        return all(p.get_subscription_count() > 0 for p in self.pubs.values())
+    def connected(self, kinds):
+        """Whether the far end subscribes our *kinds*' inputs and publishes every reply."""
+        return (all(self.pubs[k].get_subscription_count() > 0 for k in kinds)
+                and all(s.get_publisher_count() > 0 for s in self.subs))
 
 
-def _stats(values_ms):
-    vals = sorted(values_ms)
+class Planner:
+    """One ``grasp_planner`` subprocess in its own namespace, logging to a file."""
+
+    def __init__(self, exe, namespace, params, logdir):
+        """Start the node with ``-p`` *params* (name -> value text)."""
+        self.namespace = namespace
+        self.params = dict(params)
+        self.log_path = Path(logdir) / f'{namespace.strip("/")}.log'
+        args = [exe, '--ros-args', '-r', f'__ns:={namespace}']
+        for name, value in self.params.items():
+            args += ['-p', f'{name}:={value}']
+        self.log = open(self.log_path, 'w', encoding='utf-8')
+        self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT,
+                                     env=os.environ.copy())
+
+    def stop(self):
+        """SIGINT the node and wait; kill it if it does not exit.  Return its exit status."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(EXIT_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.log.close()
+        return self.proc.returncode
+
+    def log_lines(self):
+        """Return the node's logged WARN, ERROR and FATAL lines and any traceback lines."""
+        text = self.log_path.read_text(encoding='utf-8', errors='replace')
+        return [line for line in text.splitlines()
+                if any(w in line for w in ('[WARN]', '[ERROR]', '[FATAL]', 'Traceback',
+                                           'Error:'))]
+
+
+def _stats(values):
+    vals = sorted(values)
     return {'median': statistics.median(vals), 'p90': vals[int(0.9 * (len(vals) - 1))],
-            'mean': statistics.fmean(vals)}
+            'max': vals[-1], 'n': len(vals)}
+
+
+def _timed(fn):
+    t = time.perf_counter()
+    out = fn()
+    return (time.perf_counter() - t) * 1e3, out
 
 
 def _polygon(count):
@@ -154,171 +273,468 @@ def _polygon(count):
     return np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
 
 
-def _core_ms(shape_array, msg, repeats):
-    core, conv = [], []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        plan_grasp(shape_array)
-        core.append((time.perf_counter() - t) * 1e3)
-        t = time.perf_counter()
-        plan_from_message(msg, PlannerConfig())
-        conv.append((time.perf_counter() - t) * 1e3)
-    return _stats(core), _stats(conv)
+def _surface_samples(vertices, faces, count, seed=0):
+    """Return *count* points uniformly sampled on a triangle mesh (area-weighted)."""
+    rng = np.random.default_rng(seed)
+    tri = vertices[faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
+                                axis=1)
+    pick = rng.choice(len(faces), size=count, p=area / area.sum())
+    u, v = rng.random((2, count))
+    flip = u + v > 1.0
+    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+    a, b, c = tri[pick, 0], tri[pick, 1], tri[pick, 2]
+    return a + u[:, None] * (b - a) + v[:, None] * (c - a)
 
 
-def _latency(client, kind, make_msg, count, is_mesh):
-    plan, echo = [], []
-    for i in range(count):
-        sec = 1000 + i
-        msg = make_msg(sec)
-        # A Mesh has no header (the node stamps it on receipt): match it by arrival count.
-        key = ('plan', 'n', client.plan_count + 1) if is_mesh else ('plan', sec, 0)
-        plan.append(_round_trip_ms(client, '/bench_plan', kind, msg, key))
-        key = ('echo', 'mesh', client.mesh_echo_count + 1) if is_mesh else ('echo', sec, 0)
-        echo.append(_round_trip_ms(client, '/bench_echo', kind, msg, key))
-    return _stats(plan), _stats(echo)
+def _ellipsoid_samples(count, seed=0):
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(count, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True) * np.array([0.08, 0.05, 0.03])
 
 
-def _round_trip_ms(client, namespace, kind, msg, key):
-    """Publish *msg* to *namespace* and return the ms until *key* arrives."""
-    t0 = time.monotonic()
-    client.pubs[namespace, kind].publish(msg)
-    got = client.wait_key(key)
-    if got is None:
-        raise RuntimeError(f'no reply on {namespace} for {kind} {key}')
-    return (got - t0) * 1e3
+def _stamped(template, sec):
+    """Return CDR bytes of a stamped message with header.stamp = (sec, 0), no serializing."""
+    buf = bytearray(template)
+    struct.pack_into('<iI', buf, 4, sec, 0)
+    return bytes(buf)
 
 
-def _sustained(client, seconds, rate, points):
-    base = polygon_from_points(points, Header(frame_id='bench'))
-    total = int(seconds * rate)
-    start = time.monotonic()
+class Shape:
+    """One benchmarked input: its bytes, the arrays the core plans, and the node config."""
+
+    def __init__(self, label, kind, data, core_input, config):
+        """Keep *data* (CDR bytes) and the core's float64 *core_input*."""
+        self.label, self.kind, self.data = label, kind, data
+        self.core_input, self.config = core_input, config
+
+    def core(self):
+        """Run what the core alone does for this input (filter included when it is on)."""
+        points = self.core_input
+        if self.kind == 'cloud' and self.config.cloud_outlier_filter:
+            points = remove_outliers(points, neighbours=self.config.cloud_outlier_neighbours,
+                                     std_ratio=self.config.cloud_outlier_std_ratio)
+        return plan_grasp(points)
+
+    def parse(self):
+        """Run the node's parse alone (bytes -> float64 arrays)."""
+        parsed = cdr.parse_shape(KINDS[self.kind][3], self.data)
+        return cdr.cloud_points(parsed) if self.kind == 'cloud' else parsed
+
+    def plan_from_bytes(self):
+        """Run the node's parse + plan (what its worker does before publishing)."""
+        return plan_from_bytes(KINDS[self.kind][3], self.data, self.config)
+
+
+def _shapes(notes):
+    """Return the benchmarked shapes (bunny mesh, polygon, clouds with filter on / off)."""
+    config = PlannerConfig()
+    no_filter = PlannerConfig(cloud_outlier_filter=False)
+    shapes = []
+    if BUNNY.is_file():
+        from grasp_planner_ros.core.shapes import load_shape
+        bunny = load_shape(str(BUNNY))
+        vertices = np.asarray(bunny.vertices, dtype=np.float64)
+        faces = np.asarray(bunny.faces)
+        data = serialize_message(mesh_from_arrays(vertices, faces))
+        shapes.append(Shape(f'bunny mesh ({len(vertices)} vertices)', 'mesh', data,
+                            vertices, config))
+        surface, where = _surface_samples(vertices, faces, CLOUD_POINTS), 'bunny surface'
+    else:
+        notes.append(f'bunny mesh skipped: {BUNNY} not found; the cloud is sampled on an '
+                     'ellipsoid instead')
+        surface, where = _ellipsoid_samples(CLOUD_POINTS), 'ellipsoid'
+    pts = _polygon(POLYGON_VERTICES)
+    data = serialize_message(polygon_from_points(pts, Header(frame_id='bench')))
+    # The node plans the float32 values of the message: so does the core.
+    shapes.append(Shape(f'{POLYGON_VERTICES}-vertex polygon', 'polygon', data,
+                        pts.astype(np.float32).astype(np.float64), config))
+    cloud32 = surface.astype(np.float32)
+    data = serialize_message(cloud_from_points(cloud32, Header(frame_id='bench')))
+    for label, cfg in (('filter on', config), ('filter off', no_filter)):
+        shapes.append(Shape(f'{CLOUD_POINTS}-point cloud, {where}, {label}', 'cloud', data,
+                            cloud32.astype(np.float64), cfg))
+    return shapes
+
+
+def _round_trip(probe, kind, data, replies):
+    """Publish *data*; return the ms until the next message of each reply topic."""
+    counts = [probe.count(topic) + 1 for topic in replies]
+    t0 = time.perf_counter()
+    probe.pubs[kind].publish(data)
+    out = []
+    for topic, n in zip(replies, counts):
+        if not probe.wait_for(lambda topic=topic, n=n: len(probe.times[topic]) >= n):
+            raise RuntimeError(f'no reply on {probe.namespace}/{topic} for {kind}')
+        out.append((probe.times[topic][n - 1] - t0) * 1e3)
+    return out
+
+
+def _latency(planner, echo, shape, count):
+    """Time *count* messages of *shape* end to end, through the echo and in-process."""
+    cols = {k: [] for k in ('e2e', 'markers', 'echo', 'core', 'bytes', 'parse', 'outputs',
+                            'marker_build')}
+    for i in range(WARMUP + count):
+        core_ms, _ = _timed(shape.core)
+        parse_ms, _ = _timed(shape.parse)
+        bytes_ms, out = _timed(shape.plan_from_bytes)
+        # What the node's publish converts before grasp_contacts leaves, and the markers
+        # it builds and publishes after (they delay the next message, not this one).
+        outputs_ms, _ = _timed(lambda: (serialize_message(out.poses),
+                                        serialize_message(out.pose)))
+        marker_ms, _ = _timed(lambda: serialize_message(out.markers))
+        e2e, markers = _round_trip(planner, shape.kind, shape.data,
+                                   ('grasp_contacts', 'grasp_markers'))
+        (echo_ms,) = _round_trip(echo, shape.kind, shape.data, (KINDS[shape.kind][2],))
+        if i >= WARMUP:
+            for key, value in (('e2e', e2e), ('markers', markers), ('echo', echo_ms),
+                               ('core', core_ms), ('bytes', bytes_ms), ('parse', parse_ms),
+                               ('outputs', outputs_ms), ('marker_build', marker_ms)):
+                cols[key].append(value)
+    return {k: _stats(v) for k, v in cols.items()}
+
+
+def _sustained(probe, shape, rate, seconds):
+    """Stream *shape* at *rate* Hz for *seconds*; count the PoseArrays that come back."""
+    total = int(round(rate * seconds))
+    template = shape.data
+    sent = {}
+    late = []
+    for i in range(WARMUP):   # connection up, code paths warm; untimed, not counted
+        _round_trip(probe, shape.kind, _stamped(template, STREAM_SEC - 1 - i),
+                    ('grasp_contacts', 'grasp_markers'))
+    start = time.perf_counter() + 0.05
     for i in range(total):
         target = start + i / rate
-        delay = target - time.monotonic()
+        delay = target - time.perf_counter()
         if delay > 0:
-            time.sleep(delay)   # pacing the stream, not waiting for a result
-        base.header.stamp = Time(sec=5000 + i // 1000, nanosec=(i % 1000) * 1000)
-        client.pubs['/bench_plan', 'polygon'].publish(base)
-    sent_s = time.monotonic() - start
-    last = (5000 + (total - 1) // 1000, ((total - 1) % 1000) * 1000)
-    client.wait_key(('plan', *last))
+            time.sleep(delay)   # pacing the stream against an absolute schedule
+        data = _stamped(template, STREAM_SEC + i)
+        now = time.perf_counter()
+        late.append(max(0.0, now - target) * 1e3)
+        probe.pubs[shape.kind].publish(data)
+        sent[STREAM_SEC + i, 0] = now
+    sent_s = time.perf_counter() - start
 
-    with client.cond:
-        got = {k for k in client.arrived
-               if k[0] == 'plan' and isinstance(k[1], int) and 5000 <= k[1] < 6000}
-    return total, len(got), sent_s
+    def received():
+        return sum(1 for k in probe.stamps if k in sent)
+
+    # Wait for every reply, or until none has come for QUIET_S.
+    while True:
+        before = probe.count('grasp_contacts')
+        if probe.wait_for(lambda: received() >= total, QUIET_S):
+            break
+        if probe.count('grasp_contacts') == before:
+            break
+    done = time.perf_counter()
+    with probe.cond:
+        arrivals = {k: probe.stamps[k] for k in sent if k in probe.stamps}
+    # The node's status published after the stream ended and its queue emptied.
+    if not probe.wait_for(lambda: any(t > done and d.get('queue depth') == '0'
+                                      for t, d in probe.diagnostics), 10.0):
+        diag = probe.diagnostics[-1][1] if probe.diagnostics else {}
+    else:
+        diag = next(d for t, d in probe.diagnostics if t > done and d.get('queue depth') == '0')
+    latencies = [(arrivals[k] - sent[k]) * 1e3 for k in arrivals]
+    return {'rate': rate, 'seconds': seconds, 'total': total, 'received': len(arrivals),
+            'sent_s': sent_s, 'late': _stats(late),
+            'latency': _stats(latencies) if latencies else None, 'diag': diag,
+            'warmup': WARMUP}
 
 
-def main(argv=None):
-    """Run the benchmark and write docs/bench_node.md."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--echo', action='store_true', help=argparse.SUPPRESS)
-    parser.add_argument('--quick', action='store_true', help='10 messages, 5 s stream')
-    parser.add_argument('--count', type=int, default=50)
-    parser.add_argument('--seconds', type=float, default=30.0)
-    args, _ = parser.parse_known_args(argv)
-    if args.echo:
-        return run_echo()
-    count, seconds = (10, 5.0) if args.quick else (args.count, args.seconds)
-    exe = shutil.which('grasp_planner', path=os.path.dirname(sys.executable))
-    if exe is None:
-        sys.exit('grasp_planner not installed beside this Python: pip install -e .')
-    env = os.environ.copy()
-    procs = [
-        subprocess.Popen([exe, '--ros-args', '-r', '__ns:=/bench_plan', '-p',
-                          f'output_queue_depth:={STREAM_DEPTH}'], env=env),
-        subprocess.Popen([sys.executable, os.path.abspath(__file__), '--echo', '--ros-args',
-                          '-r', '__ns:=/bench_echo'], env=env),
-    ]
-    rclpy.init()
-    client = Client()
-    # One thread spinning the client: a multi-threaded executor here fights this process's
-    # publishing loop for the GIL and turns its own delays into the latencies measured.
-    executor = SingleThreadedExecutor()
-    executor.add_node(client)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    rows, notes = [], []
-    try:
+class Bench:
+    """The benchmark's processes and ROS context, cleaned up by :meth:`close`."""
+
+    def __init__(self, logdir):
+        """Start rclpy here, the echo process, and the executor thread."""
+        exe = os.path.join(os.path.dirname(sys.executable), 'grasp_planner')
+        if not os.access(exe, os.X_OK):
+            sys.exit('grasp_planner not installed beside this Python: pip install -e .')
+        self.exe, self.logdir = exe, logdir
+        self.planners = []
+        self.echo_log = open(Path(logdir) / 'echo.log', 'w', encoding='utf-8')
+        self.echo = subprocess.Popen(
+            [sys.executable, os.path.abspath(__file__), '--echo', '--ros-args', '-r',
+             f'__ns:={ECHO_NS}'], stdout=self.echo_log, stderr=subprocess.STDOUT,
+            env=os.environ.copy())
+        rclpy.init()
+        # One thread spinning the probes: a multi-threaded executor here fights this
+        # process's publishing loop for the GIL and turns its own delays into latencies.
+        self.executor = SingleThreadedExecutor()
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        self.echo_probe = self._probe('bench_echo_probe', ECHO_NS, False)
+
+    def _probe(self, name, namespace, planner):
+        probe = Probe(name, namespace, planner)
+        self.executor.add_node(probe)
+        return probe
+
+    def wait_connected(self, probe, kinds, proc, what):
+        """Wait for discovery between *probe* and its far end; fail if *proc* died."""
         deadline = time.monotonic() + STARTUP_TIMEOUT
-        while not client.connected():
+        while not probe.connected(kinds):
+            if proc.poll() is not None:
+                raise RuntimeError(f'{what} exited with status {proc.returncode}')
             if time.monotonic() > deadline:
-                raise RuntimeError('planner or echo node not discovered')
+                raise RuntimeError(f'{what} not discovered in {STARTUP_TIMEOUT:.0f} s')
             time.sleep(0.05)
-        shapes = []
-        pts = _polygon(200)
-        shapes.append(('200-vertex polygon', 'polygon', pts, False,
-                       lambda sec: polygon_from_points(pts, Header(frame_id='bench',
-                                                                   stamp=Time(sec=sec)))))
-        if os.path.isfile(BUNNY):
-            from grasp_planner_ros.core.shapes import load_shape
-            bunny = load_shape(BUNNY)
-            mesh_msg = mesh_from_arrays(bunny.vertices, bunny.faces)
-            shapes.append((f'bunny mesh ({len(bunny.vertices)} vertices)', 'mesh',
-                           np.asarray(bunny.vertices), True, None))
-        else:
-            notes.append(f'bunny mesh skipped: {BUNNY} not found')
-        for label, kind, array, is_mesh, make in shapes:
-            if is_mesh:
-                def make(sec, msg=mesh_msg):
-                    return msg
-            msg = make(0)
-            core, conv = _core_ms(array, msg, min(count, 20))
-            _latency(client, kind, make, 3, is_mesh)            # warm-up
-            plan, echo = _latency(client, kind, make, count, is_mesh)
-            ratio = plan['median'] / (core['median'] + echo['median'])
-            rows.append((label, count, plan, core, conv, echo, ratio))
-        total, received, sent_s = _sustained(client, seconds, 100.0, pts)
-    finally:
-        executor.shutdown()
-        client.destroy_node()
+
+    def planner(self, tag, params, kinds):
+        """Start a planner in namespace ``/bench_<tag>``; return it and its probe."""
+        namespace = f'/bench_{tag}'
+        node = Planner(self.exe, namespace, params, self.logdir)
+        self.planners.append(node)
+        probe = self._probe(f'bench_probe_{tag}', namespace, True)
+        self.wait_connected(probe, kinds, node.proc, f'grasp_planner in {namespace}')
+        return node, probe
+
+    def retire(self, node, probe):
+        """Stop a planner and destroy its probe; return the planner's exit status."""
+        self.executor.remove_node(probe)
+        probe.destroy_node()
+        return node.stop()
+
+    def close(self):
+        """Stop every process this benchmark started and shut rclpy down."""
+        self.executor.shutdown()
+        self.echo_probe.destroy_node()
         rclpy.try_shutdown()
-        for proc in procs:
-            proc.send_signal(signal.SIGINT)
-        for proc in procs:
+        for node in self.planners:
+            node.stop()
+        if self.echo.poll() is None:
+            self.echo.send_signal(signal.SIGINT)
             try:
-                proc.wait(TIMEOUT)
+                self.echo.wait(EXIT_TIMEOUT)
             except subprocess.TimeoutExpired:
-                proc.kill()
-    _write(rows, (total, received, sent_s, seconds), notes)
-    return 0
+                self.echo.kill()
+                self.echo.wait()
+        self.echo_log.close()
 
 
-def _write(rows, sustained, notes):
-    total, received, sent_s, seconds = sustained
+def _run(args, notes):
+    """Run every phase; return (latency rows, sustained rows, per-planner log notes)."""
+    count, seconds = (10, 5.0) if args.quick else (args.count, args.seconds)
+    shapes = _shapes(notes)
+    with tempfile.TemporaryDirectory(prefix='bench_node_') as logdir:
+        bench = Bench(logdir)
+        latency, sustained, logs = [], [], []
+        depth = {'output_queue_depth': STREAM_DEPTH}
+        try:
+            bench.wait_connected(bench.echo_probe, tuple(KINDS), bench.echo, 'echo process')
+            groups = ((True, [s for s in shapes if s.config.cloud_outlier_filter]),
+                      (False, [s for s in shapes if not s.config.cloud_outlier_filter]))
+            for filter_on, group in groups:
+                params = dict(depth, cloud_outlier_filter=str(filter_on).lower())
+                tag = 'latency' if filter_on else 'latency_nofilter'
+                node, probe = bench.planner(tag, params, tuple(s.kind for s in group))
+                for shape in group:
+                    print(f'latency: {shape.label} ...', flush=True)
+                    latency.append((shape, _latency(probe, bench.echo_probe, shape, count)))
+                logs.append((tag, node, bench.retire(node, probe)))
+            polygon = next(s for s in shapes if s.kind == 'polygon')
+            clouds = [s for s in shapes if s.kind == 'cloud']
+            for shape, cls in ((polygon, PolygonStamped), (clouds[0], PointCloud2)):
+                check = deserialize_message(_stamped(shape.data, STREAM_SEC), cls)
+                if (check.header.stamp.sec, check.header.frame_id) != (STREAM_SEC, 'bench'):
+                    raise RuntimeError(f'stamp patch broke the {shape.kind} bytes')
+            for tag, shape, rate in (('stream_polygon', polygon, 100.0),
+                                     ('stream_cloud', clouds[0], 30.0),
+                                     ('stream_cloud_nofilter', clouds[1], 30.0)):
+                params = dict(depth, cloud_outlier_filter=str(
+                    shape.config.cloud_outlier_filter).lower())
+                print(f'sustained: {shape.label} at {rate:g} Hz for {seconds:g} s ...',
+                      flush=True)
+                node, probe = bench.planner(tag, params, (shape.kind,))
+                row = _sustained(probe, shape, rate, seconds)
+                row.update(shape=shape, params=params)
+                sustained.append(row)
+                logs.append((tag, node, bench.retire(node, probe)))
+        finally:
+            bench.close()
+        for tag, node, status in logs:
+            lines = node.log_lines()
+            if status != 0:
+                notes.append(f'node {tag} exited with status {status}')
+            if lines:
+                shown = '; '.join(f'`{line.strip()[:160]}`' for line in lines[:3])
+                notes.append(f'node {tag}: {len(lines)} warning/error line(s) in its log, '
+                             f'first: {shown}')
+            else:
+                notes.append(f'node {tag}: no warnings or errors in its log, exit {status}')
+    return latency, sustained
+
+
+def _fmt(stat):
+    return f"{stat['median']:.2f} ({stat['p90']:.2f})"
+
+
+def _verdict(ok):
+    return 'PASS' if ok else 'MISS'
+
+
+def _latency_lines(latency):
+    lines = [
+        '| shape | msgs | end-to-end | core plan | parse+plan (`plan_from_bytes`) | '
+        'echo RTT (transport floor) | e2e - echo - parse+plan | target | measured | result |',
+        '|---|---|---|---|---|---|---|---|---|---|',
+    ]
+    for shape, cols in latency:
+        e2e, core, pfb, echo = cols['e2e'], cols['core'], cols['bytes'], cols['echo']
+        rest = e2e['median'] - echo['median'] - pfb['median']
+        if shape.kind == 'polygon':
+            target = f'<= core + {POLYGON_SLACK_MS} ms'
+            measured = f"core + {e2e['median'] - core['median']:.2f} ms"
+            ok = e2e['median'] <= core['median'] + POLYGON_SLACK_MS
+        else:
+            target = f'<= {RATIO_TARGET} x core'
+            measured = f"{e2e['median'] / core['median']:.2f} x core"
+            ok = e2e['median'] <= RATIO_TARGET * core['median']
+            if shape.kind == 'cloud':
+                target += ' (assumed)'
+        lines.append(f'| {shape.label} | {e2e["n"]} | {_fmt(e2e)} | {_fmt(core)} | '
+                     f'{_fmt(pfb)} | {_fmt(echo)} | {rest:.2f} | {target} | {measured} | '
+                     f'{_verdict(ok)} |')
+    lines += [
+        '',
+        "Where the node's time goes, in-process (medians, ms): parse = CDR bytes -> float64 "
+        'arrays; convert = `plan_from_bytes` - parse - core (validation, polygon plane fit, '
+        'used-vertex mask, result -> PoseArray/PoseStamped); outputs to CDR = '
+        'serializing that PoseArray and PoseStamped (what `publish` converts before '
+        '`grasp_contacts` leaves); markers = building and serializing the MarkerArray, '
+        'which the node publishes after the poses; markers arrive = shape published -> '
+        '`grasp_markers` received.',
+        '',
+        '| shape | parse | core plan | convert | outputs to CDR | markers | '
+        'markers arrive (e2e) |',
+        '|---|---|---|---|---|---|---|',
+    ]
+    for shape, cols in latency:
+        convert = cols['bytes']['median'] - cols['parse']['median'] - cols['core']['median']
+        lines.append(f"| {shape.label} | {cols['parse']['median']:.2f} | "
+                     f"{cols['core']['median']:.2f} | {convert:.2f} | "
+                     f"{cols['outputs']['median']:.2f} | {cols['marker_build']['median']:.2f} "
+                     f"| {_fmt(cols['markers'])} |")
+    return lines
+
+
+def _sustained_lines(sustained):
+    lines = [
+        '| stream | node parameters | sent | received | lost | sent in | publish lateness '
+        'p90 / max | latency median (p90) / max | diag planned | diag queue drops | '
+        'diag max plan ms | result |',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|',
+    ]
+    for row in sustained:
+        diag = row['diag']
+        lat = row['latency']
+        lat_text = (f"{lat['median']:.1f} ({lat['p90']:.1f}) / {lat['max']:.1f}"
+                    if lat else 'none')
+        params = ', '.join(f'`{k}:={v}`' for k, v in row['params'].items())
+        lost = row['total'] - row['received']
+        lines.append(
+            f"| {row['shape'].label} at {row['rate']:g} Hz, {row['seconds']:g} s | {params} | "
+            f"{row['total']} | {row['received']} | {lost} | {row['sent_s']:.2f} s | "
+            f"{row['late']['p90']:.2f} / {row['late']['max']:.2f} ms | {lat_text} ms | "
+            f"{diag.get('planned', '?')} | {diag.get('queue drops', '?')} | "
+            f"{diag.get('max plan ms', '?')} | {_verdict(lost == 0)} |")
+    return lines
+
+
+def _write(args, latency, sustained, notes, load):
+    versions = []
+    for dist in ('ros-jazzy-rclpy', 'numpy', 'scipy'):
+        try:
+            versions.append(f'{dist} {metadata.version(dist)}')
+        except metadata.PackageNotFoundError:
+            pass
+    python = Path(sys.executable)
+    try:
+        python = python.relative_to(ROOT)
+    except ValueError:
+        python = Path(python.name)
+    command = shlex.join([str(python), 'benchmarks/bench_node.py'] + (args.argv or []))
     lines = [
         '# grasp_planner node benchmark',
         '',
-        f'Machine: {os.cpu_count()} cores (shared), Fast DDS, localhost discovery; '
-        'medians over the message count (p90 in brackets), milliseconds.',
-        'End-to-end = shape published in this process -> PoseArray received from the node '
-        'process.  Core = `plan_grasp` on the array; conversion = `plan_from_message` '
-        '(message -> arrays -> plan -> PoseArray; the MarkerArray is built lazily, after '
-        'the node has published the poses).  Echo = same message '
-        'through a plain rclpy echo process.  Target: end-to-end <= 1.2 x (core + echo).',
+        f'Written by `benchmarks/bench_node.py`.  Run {datetime.date.today().isoformat()}, '
+        f'git `{git_describe(ROOT)}`, command `{command}`.',
+        f'Machine: {os.cpu_count()} cores shared with other jobs (load average '
+        f'{load[0]:.2f} at the start, {load[1]:.2f} at the end), {platform.system()} '
+        f'{platform.machine()}, Python {platform.python_version()}, {", ".join(versions)}, '
+        'Fast DDS, localhost discovery, a private ROS_DOMAIN_ID.  Times in milliseconds: '
+        'medians over the messages, p90 in brackets.',
         '',
-        '| shape | messages | end-to-end | core | plan_from_message | echo | '
-        'e2e / (core + echo) |',
-        '|---|---|---|---|---|---|---|',
-    ]
-    for label, count, plan, core, conv, echo, ratio in rows:
-        lines.append(
-            f"| {label} | {count} | {plan['median']:.2f} ({plan['p90']:.2f}) | "
-            f"{core['median']:.2f} ({core['p90']:.2f}) | {conv['median']:.2f} "
-            f"({conv['p90']:.2f}) | {echo['median']:.2f} ({echo['p90']:.2f}) | "
-            f'{ratio:.2f} |')
-    lines += [
+        'Every message is serialized once before timing and published as `bytes`, so '
+        "the publisher's own conversion is not counted.  End-to-end = shape bytes "
+        'published in this process -> `grasp_contacts` (PoseArray, 3 poses) received in '
+        'this process from the node process; one message at a time, the next sent once the '
+        "node's `grasp_markers` for the previous one has arrived too.  Core plan = "
+        '`plan_grasp` on the float64 array the node plans (for the cloud with the filter '
+        "on, `remove_outliers` + `plan_grasp`, with the node's neighbours and ratio); "
+        "parse+plan = the node's `plan_from_bytes` run in this process; echo RTT = the "
+        'same bytes through a `raw=True` echo process and back (the transport floor of the '
+        'two hops end-to-end makes).  All four are timed interleaved, message by message, so '
+        'machine load hits them alike.',
         '',
-        f'Sustained: {total} 200-vertex polygons at 100 Hz over {seconds:.0f} s '
-        f'(sent in {sent_s:.1f} s): {received} PoseArrays received, '
-        f'{total - received} lost.',
+        '## Latency',
+        '',
+    ] + _latency_lines(latency) + [
+        '',
+        '## Sustained streams',
+        '',
+        'Published against an absolute schedule (sleep-corrected, so lateness does not '
+        'accumulate); each message carries its own stamp (patched into a copy of the '
+        'serialized bytes) and PoseArrays are counted by stamp.  Lost = sent - received.  '
+        f'{WARMUP} untimed round trips precede each stream, so diag planned = received + '
+        f"{WARMUP} when nothing is lost.  The diag columns are the node's `/diagnostics` "
+        '(keys `planned`, `queue drops`, `max plan ms`) published after the stream ended '
+        'and its queue emptied, from a node process started for that stream alone.  '
+        'Latency = sent -> PoseArray received, per message.',
+        '',
+    ] + _sustained_lines(sustained) + [
+        '',
+        f'Node parameters: every node ran with `output_queue_depth:={STREAM_DEPTH}` (and '
+        f'this process subscribes with keep-last {STREAM_DEPTH}, reliable, transient local): '
+        'with the default depth 1 a reliable writer overwrites a PoseArray this process has '
+        "not acknowledged yet, so a moment of slowness here would count as the node's "
+        'loss.  `input_queue_depth` was left at its default 10 (100 ms of a 100 Hz stream, '
+        '333 ms of a 30 Hz one): raising it would only hide a planner that cannot keep up '
+        'behind a growing backlog, which the drops count shows instead.',
     ]
-    lines += [''] + [f'Note: {n}' for n in notes] if notes else []
-    path = os.path.join(HERE, '..', 'docs', 'bench_node.md')
-    with open(path, 'w', encoding='utf-8') as stream:
-        stream.write('\n'.join(lines) + '\n')
-    print('\n'.join(lines))
+    if notes:
+        lines += [''] + [f'Note: {n}' for n in notes]
+    text = '\n'.join(lines) + '\n'
+    print(text)
+    out = args.out if args.out is not None else (None if args.quick else DOC)
+    if out is not None:
+        Path(out).write_text(text, encoding='utf-8')
+        print(f'written to {out}')
+
+
+def main(argv=None):
+    """Run the benchmark and write docs/bench_node.md (not with --quick unless --out)."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--echo', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument('--quick', action='store_true',
+                        help='smoke test: 10 messages, 5 s streams, print only')
+    parser.add_argument('--count', type=int, default=30,
+                        help='timed messages per latency series (default 30)')
+    parser.add_argument('--seconds', type=float, default=30.0,
+                        help='length of each sustained stream (default 30 s)')
+    parser.add_argument('--out', default=None, help=f'Markdown output (default {DOC})')
+    raw_argv = sys.argv[1:] if argv is None else list(argv)
+    args, _ = parser.parse_known_args(raw_argv)
+    if args.echo:
+        return run_echo()
+    args.argv = raw_argv
+    if args.count < 10:
+        parser.error('--count must be at least 10')
+    notes = []
+    load_start = os.getloadavg()[0]
+    latency, sustained = _run(args, notes)
+    _write(args, latency, sustained, notes, (load_start, os.getloadavg()[0]))
+    return 0
 
 
 if __name__ == '__main__':

@@ -44,6 +44,7 @@ ROSDEP = {
     'visualization_msgs': 'visualization_msgs',
     'rosgraph_msgs': 'rosgraph_msgs',
     'sensor_msgs': 'sensor_msgs',
+    'diagnostic_msgs': 'diagnostic_msgs',
     'ament_index_python': 'ament_index_python',
     'launch': 'launch',
     'launch_ros': 'launch_ros',
