@@ -153,6 +153,25 @@ def run_cli(*args):
                           capture_output=True, text=True, timeout=TIMEOUT_S)
 
 
+@pytest.mark.parametrize('ext', ['pcd', 'ply'])
+def test_cli_plans_point_cloud_files(tmp_path, ext):
+    rng = np.random.default_rng(3)
+    pts = (rng.normal(size=(500, 3)) * [0.05, 0.03, 0.02]).astype(np.float32)
+    path = tmp_path / f'cloud.{ext}'
+    if ext == 'pcd':
+        head = ('VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n'
+                f'WIDTH {len(pts)}\nHEIGHT 1\nPOINTS {len(pts)}\nDATA binary\n')
+        path.write_bytes(head.encode() + pts.astype('<f4').tobytes())
+    else:
+        trimesh.PointCloud(pts).export(path)
+    out = run_cli('plan', str(path), '--format', 'json')
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    expect = plan_grasp(pts.astype(np.float64))
+    np.testing.assert_allclose(data['contacts'], expect.contacts, atol=1e-12)
+    assert data['certified'] is True
+
+
 @pytest.mark.parametrize('ext', ['stl', 'obj', 'ply', 'off', 'glb'])
 def test_cli_mesh_formats(tmp_path, ext):
     mesh = trimesh.creation.box(extents=(2.0, 1.0, 0.5))
