@@ -32,6 +32,7 @@ import importlib
 import os
 from pathlib import Path
 import pickle
+import platform
 import resource
 import struct
 import subprocess
@@ -75,6 +76,24 @@ def from_wire(wire):
     """Return the (n, 3) float64 array of a :func:`to_wire` pair (a private writable copy)."""
     rows, data = wire
     return np.frombuffer(data, dtype=np.float64).reshape(rows, 3).copy()
+
+
+def machine_text():
+    """Return 'CPU model, N usable cores, Python X.Y.Z' for a benchmark's header line."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open('/proc/cpuinfo', encoding='utf-8') as stream:
+            names = [ln.split(':', 1)[1].strip() for ln in stream if ln.startswith('model name')]
+        cpu = names[0] if names else cpu
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count()
+    return f'{cpu}, {cores} usable cores, Python {platform.python_version()}'
+
+
+def load_text():
+    """Return the 1-minute load average as text ('unknown' where there is none)."""
+    return f'{os.getloadavg()[0]:.2f}' if hasattr(os, 'getloadavg') else 'unknown'
 
 
 def git_describe(tree):

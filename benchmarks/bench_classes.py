@@ -27,11 +27,11 @@ import datetime
 import importlib.util
 import os
 from pathlib import Path
-import platform
 import statistics
 import subprocess
 import time
 
+from _bench_rows import load_text, machine_text
 import grasp_planner_ros
 from grasp_planner_ros import plan_grasp
 import numpy as np
@@ -113,22 +113,6 @@ def _row(name, size, pts, max_repeats):
     return line, ratio, gap
 
 
-def _machine():
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open('/proc/cpuinfo', encoding='utf-8') as stream:
-            names = [ln.split(':', 1)[1].strip() for ln in stream if ln.startswith('model name')]
-        cpu = names[0] if names else cpu
-    except OSError:
-        pass
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count()
-    return f'{cpu}, {cores} usable cores, Python {platform.python_version()}'
-
-
-def _load():
-    return f'{os.getloadavg()[0]:.2f}' if hasattr(os, 'getloadavg') else 'unknown'
-
-
 def _source():
     """Return where the benchmarked package lives, with its git commit when it has one."""
     where = Path(grasp_planner_ros.__file__).resolve().parents[1]
@@ -159,9 +143,9 @@ def main(argv=None):
     lines = [
         '# 3-D plan on generated shape classes (issue 12)',
         '',
-        f'{today}; {_machine()}; package {_source()};',
+        f'{today}; {machine_text()}; package {_source()};',
         f'numpy {np.__version__}; first solve (imports) {first_s:.1f} s, untimed; load average at'
-        f' the start {_load()} (other work on the machine slows both columns alike).',
+        f' the start {load_text()} (other work on the machine slows both columns alike).',
         '',
         "Columns: class and size (points, or the mesh's sections) from",
         '`grasp_planner_ros.core.solids.shape_classes()`; n = points; hull vertices = scipy',
@@ -194,7 +178,8 @@ def main(argv=None):
             open_gap.append(f'- {name}, {size}: gap {gap:.1e}')
     tail = ['', f'Rows over {TARGET:g}x the hull: {len(slow)} of {len(rows)}.', ''] + slow
     tail += ['', f'Rows not certified at the rounding slack: {len(open_gap)}.', ''] + open_gap
-    tail += ['', f'Whole run {time.perf_counter() - t0:.0f} s; load average at the end {_load()}.']
+    tail += ['', f'Whole run {time.perf_counter() - t0:.0f} s; '
+             f'load average at the end {load_text()}.']
     print('\n'.join(tail), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text('\n'.join(lines + rows + tail) + '\n')
