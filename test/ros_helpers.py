@@ -30,7 +30,7 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonStamped, PoseArray, PoseStamped
-from grasp_planner_ros.ros.node import input_qos, OUTPUT_QOS
+from grasp_planner_ros.ros.node import create_executor, GraspPlannerNode, input_qos, OUTPUT_QOS
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
@@ -119,6 +119,35 @@ class Ros:
         for node in self._nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+        self._thread.join(TIMEOUT)
+
+
+class SpunPlanner:
+    """
+    A planner node in a fresh namespace, spun as main() spins it, and a connected probe.
+
+    The node spins on the executor main() ships (create_executor(), in its own thread), the
+    probe on the test's own executor (*ros*), as another process would.  *kwargs* go to
+    :class:`GraspPlannerNode`.
+    """
+
+    def __init__(self, ros, **kwargs):
+        """Start the node and its executor thread, then wait for the probe to connect."""
+        self.namespace = unique_namespace()
+        self.node = GraspPlannerNode(context=ros.context, namespace=self.namespace, **kwargs)
+        self._executor = create_executor(context=ros.context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._executor.spin, daemon=True)
+        self._thread.start()
+        self.probe = ros.add(Probe(ros.context, self.namespace))
+        if not self.probe.wait_connected():
+            self.close()
+            raise AssertionError('planner not discovered')
+
+    def close(self):
+        """Stop the executor, destroy the node, join the thread."""
+        self._executor.shutdown(timeout_sec=TIMEOUT)
+        self.node.destroy_node()
         self._thread.join(TIMEOUT)
 
 

@@ -36,7 +36,7 @@ from rclpy.qos import QoSProfile
 # ros_helpers sets ROS_DOMAIN_ID and localhost-only discovery on import, before any
 # rclpy.init of this module's fixtures.
 import ros_helpers
-from ros_helpers import (EXIT_TIMEOUT, header, planner_executable, Probe, Ros,
+from ros_helpers import (EXIT_TIMEOUT, header, planner_executable, Probe, Ros, SpunPlanner,
                          STARTUP_TIMEOUT, TIMEOUT, unique_namespace)
 from scipy.spatial.transform import Rotation
 import trimesh
@@ -63,26 +63,10 @@ def ros():
 
 @pytest.fixture
 def planner(ros):
-    """
-    (node, probe) in a fresh namespace, connected.
-
-    The node spins on the executor main() ships (create_executor(), in its own thread), the
-    probe on the test's own executor, as another process would.
-    """
-    ns = unique_namespace()
-    node = GraspPlannerNode(context=ros.context, namespace=ns)
-    executor = create_executor(context=ros.context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    try:
-        probe = ros.add(Probe(ros.context, ns))
-        assert probe.wait_connected(), 'planner not discovered'
-        yield node, probe
-    finally:
-        executor.shutdown(timeout_sec=TIMEOUT)
-        node.destroy_node()
-        thread.join(TIMEOUT)
+    """(node, probe) in a fresh namespace, connected (see ros_helpers.SpunPlanner)."""
+    spun = SpunPlanner(ros)
+    yield spun.node, spun.probe
+    spun.close()
 
 
 def _assert_convention(poses_msg, contacts, pushes, grip_normal, atol):

@@ -29,7 +29,7 @@ from grasp_planner_ros import plan_grasp
 from grasp_planner_ros.core.clouds import remove_outliers
 from grasp_planner_ros.ros.conversions import (cloud_from_points, mesh_from_arrays,
                                                polygon_from_points)
-from grasp_planner_ros.ros.node import create_executor, GraspPlannerNode, output_qos
+from grasp_planner_ros.ros.node import output_qos
 from grasp_planner_ros.ros.poses import frame_from_pose, grasp_from_poses
 import numpy as np
 import pytest
@@ -38,7 +38,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data, QoSPolicyKind, QoSProfile
 from rclpy.serialization import serialize_message
 # ros_helpers sets ROS_DOMAIN_ID and localhost-only discovery on import.
-from ros_helpers import header, Probe, Ros, TIMEOUT, unique_namespace
+from ros_helpers import header, Ros, SpunPlanner, TIMEOUT
 from sensor_msgs.msg import PointCloud2, PointField
 from shape_msgs.msg import Mesh
 from std_srvs.srv import Trigger
@@ -65,24 +65,15 @@ def start(ros):
     started = []
 
     def start_planner(solver=plan_grasp, **values):
-        ns = unique_namespace('p')
-        node = GraspPlannerNode(
-            default_config=False, solver=solver, context=ros.context, namespace=ns,
+        spun = SpunPlanner(
+            ros, default_config=False, solver=solver,
             parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
-        executor = create_executor(context=ros.context)
-        executor.add_node(node)
-        thread = threading.Thread(target=executor.spin, daemon=True)
-        thread.start()
-        started.append((node, executor, thread))
-        probe = ros.add(Probe(ros.context, ns))
-        assert probe.wait_connected(), 'planner not discovered'
-        return node, probe
+        started.append(spun)
+        return spun.node, spun.probe
 
     yield start_planner
-    for node, executor, thread in started:
-        executor.shutdown(timeout_sec=TIMEOUT)
-        node.destroy_node()
-        thread.join(TIMEOUT)
+    for spun in started:
+        spun.close()
 
 
 def _sphere_points(rng, count, radius=0.05):
