@@ -561,7 +561,7 @@ XYZ = [('x', 0, 7, 1), ('y', 4, 7, 1), ('z', 8, 7, 1)]
     (_cloud(XYZ[:2] + [('z', 8, 8, 1)]), r'^PointCloud2: field z \(offset 8, count 1, '
                                          r'8-byte FLOAT64\) ends at byte 16, past point_step=12$'),
     (_cloud(XYZ[:2] + [('z', 8, 7, 2)]), 'field z .* ends at byte 16, past point_step=12$'),
-    (_cloud(XYZ, row_step=20, data=bytes(24)),
+    (_cloud(XYZ, height=2, row_step=20, data=bytes(48)),
      r'^PointCloud2: row_step=20 < width \* point_step = 2 \* 12 = 24$'),
     (_cloud(XYZ, width=10, data=bytes(100)), '^PointCloud2: data has 100 bytes, fewer than the '
                                              '120 that height=1, width=10, point_step=12 need$'),
@@ -590,3 +590,10 @@ def test_cloud_data_is_a_read_only_view():
     cloud = parse_cloud(data)
     assert not cloud.data.flags.writeable
     assert np.shares_memory(cloud.data, np.frombuffer(data, np.uint8))
+
+
+def test_unorganized_cloud_ignores_row_step():
+    # sensor_msgs_py ignores row_step of a one-row cloud; some writers leave it 0.
+    pts = np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], dtype='<f4')
+    msg = _cloud(XYZ, row_step=0, data=pts.tobytes())
+    np.testing.assert_array_equal(cloud_points(parse_cloud(serialize_message(msg))), pts)

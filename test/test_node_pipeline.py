@@ -33,6 +33,7 @@ from grasp_planner_ros.ros.node import output_qos
 from grasp_planner_ros.ros.poses import frame_from_pose, grasp_from_poses
 import numpy as np
 import pytest
+from rcl_interfaces.msg import Log
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data, QoSPolicyKind, QoSProfile
@@ -160,6 +161,7 @@ def test_best_effort_input_matches_both_kinds_of_publisher(start):
 
 def test_reliable_input_tells_a_best_effort_publisher_why_it_never_connects(start):
     node, probe = start()
+    logs = probe.collect(Log, '/rosout', QoSProfile(depth=100))
     events = []
     callbacks = PublisherEventCallbacks(incompatible_qos=events.append)
     sensor = probe.create_publisher(PointCloud2, 'object_cloud', qos_profile_sensor_data,
@@ -168,6 +170,10 @@ def test_reliable_input_tells_a_best_effort_publisher_why_it_never_connects(star
     assert events[-1].last_policy_kind == QoSPolicyKind.RELIABILITY
     assert sensor.get_subscription_count() == 0
     assert probe.cloud_pub.get_subscription_count() == 1
+    # The node says why, naming the parameter to change.
+    assert probe.wait_for(lambda: any(
+        'object_cloud' in m.msg and 'input_reliability:=best_effort' in m.msg
+        for m in logs)), 'no warning from the node'
 
 
 def _hand_frame(probe, stamped):
@@ -245,15 +251,20 @@ def test_any_solver_failure_is_logged_counted_and_survived(start):
     assert node._worker.is_alive()
 
 
-def test_plan_service_never_blocks_the_executor(start):
+def _held(thread_prefix):
+    """Return (solver, entered, release): the solver waits for *release* in those threads."""
     entered, release = threading.Event(), threading.Event()
 
-    def slow_in_service(shape, **kwargs):
-        if threading.current_thread().name.startswith('grasp_planner_service'):
+    def solver(shape, **kwargs):
+        if threading.current_thread().name.startswith(thread_prefix):
             entered.set()
             release.wait(10 * TIMEOUT)
         return plan_grasp(shape, **kwargs)
+    return solver, entered, release
 
+
+def test_plan_service_never_blocks_the_executor(start):
+    slow_in_service, entered, release = _held('grasp_planner_service')
     node, probe = start(solver=slow_in_service, input_queue_depth=1000,
                         output_queue_depth=1000)
     every = probe.collect(PoseArray, 'grasp_contacts', output_qos(1000))
@@ -279,6 +290,48 @@ def test_plan_service_never_blocks_the_executor(start):
     assert probe.wait_for(pending.done)
     assert pending.result().success
     assert json.loads(pending.result().message)['fingers'] == 3
+    # The held plan took its shape before the stream: it answers, but does not latch the
+    # older grasp over the stream's.
+    assert every[-1].header.frame_id == 'stream'
+
+
+def test_destroying_the_node_during_a_plan_is_quiet_and_does_not_wait_for_it(start, capfd):
+    held, entered, release = _held('grasp_planner_service')
+    node, probe = start(solver=held)
+    probe.polygon_pub.publish(polygon_from_points(_heptagon(), header('f', 145)))
+    assert probe.wait_poses(145) is not None
+    probe.plan_client.call_async(Trigger.Request())
+    assert entered.wait(TIMEOUT), 'the service never started planning'
+    node.destroy_node()                 # as main() does on SIGINT, the plan still held
+    assert not release.is_set()
+    release.set()
+    assert probe.wait_for(lambda: not node._service.is_alive())
+    err = capfd.readouterr().err
+    assert 'Traceback' not in err and 'exception' not in err.lower(), err
+
+
+def test_a_full_queue_drops_the_oldest_and_says_so(start):
+    held, entered, release = _held('grasp_planner_worker')
+    node, probe = start(solver=held, input_queue_depth=1)
+    try:
+        # One at a time, each waited for in the node's queue: the subscription's own
+        # keep-last depth of 1 would otherwise drop them before the node sees them.
+        probe.polygon_pub.publish(polygon_from_points(_heptagon(), header('f', 171)))
+        assert entered.wait(TIMEOUT), 'the worker never started planning'
+        probe.polygon_pub.publish(polygon_from_points(_heptagon(), header('f', 172)))
+        assert probe.wait_for(lambda: node.queue_depth() == 1)
+        probe.polygon_pub.publish(polygon_from_points(_heptagon(), header('f', 173)))
+        assert probe.wait_for(lambda: node.stats.drops == 1)
+        assert node.queue_depth() == 1
+        assert probe.wait_for(lambda: (probe.diagnostic_values() or {}).get('queue drops')
+                              not in (None, '0'))
+        assert probe.wait_for(lambda: any(s.level == DiagnosticStatus.WARN
+                                          and 'dropped' in s.message
+                                          for a in probe.diagnostics for s in a.status))
+    finally:
+        release.set()
+    assert probe.wait_poses(173) is not None        # the newest is kept and planned
+    assert not probe.poses_with_stamp(172)
 
 
 def _count_values(values):
@@ -344,6 +397,7 @@ def test_plan_reply_says_whether_the_answer_is_certified(start):
     probe.mesh_pub.publish(mesh_from_arrays(cube, [[0, 1, 2], [4, 5, 6], [3, 7, 1]]))
     assert probe.wait_for(lambda: len(probe.poses) >= 1)
     reply = json.loads(probe.plan().message)
+    assert probe.wait_for(lambda: bool(probe.hand_poses))
     assert reply['certified'] is True and reply['q1_category_guaranteed'] is True
     assert reply['upper_bound'] >= reply['outer_side'] == reply['opening']
     frame = frame_from_pose(probe.hand_poses[-1].pose)

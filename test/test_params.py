@@ -158,7 +158,9 @@ def _boundary_values(spec):
     low, high = spec.bounds()
     if spec.kind is int:
         return [low - 1, low, low + 1, high - 1, high, high + 1, float(low), True, str(low)]
-    values = [low, math.nextafter(low, -math.inf), -math.inf, math.inf, math.nan, int(low)]
+    values = [-math.inf, math.inf, math.nan, 0.0, -0.0, 5e-324, -1.0, 1]
+    if math.isfinite(low):
+        values += [low, math.nextafter(low, -math.inf), int(low)]
     if math.isfinite(high):
         # Just above the top: rclpy's own range check lets it through (it allows a relative
         # 1e-6 at the ends), the schema's rule does not.

@@ -14,6 +14,7 @@
 
 """The hand pose, the grip-plane frame of flat inputs, and the certificate in results."""
 
+from dataclasses import replace
 import json
 
 from grasp_planner_ros import DegenerateShapeError, plan_grasp
@@ -63,7 +64,7 @@ def test_hand_pose_of_a_solid_uses_the_prism_axis():
 
 
 def test_hand_frame_refuses_a_finger_on_the_axis():
-    with pytest.raises(DegenerateShapeError, match='finger 1'):
+    with pytest.raises(DegenerateShapeError, match='direction to finger 1 is parallel'):
         hand_frame(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
                    np.zeros(3), [0.0, 0.0, 1.0])
 
@@ -107,3 +108,7 @@ def test_results_say_whether_they_are_certified():
     assert data['certified'] is True and data['upper_bound'] == solid.upper_bound
     assert data['opening'] == solid.outer_side
     assert data['grasp_pose']['position'] == list(solid.grasp_pose[0])
+    # A bound above the answer by more than REL_EXACT does not certify it.
+    loose = replace(solid, upper_bound=solid.outer_side * (1.0 + 1e-8))
+    assert not loose.certified and loose.to_dict()['certified'] is False
+    assert replace(solid, upper_bound=None).to_dict()['upper_bound'] is None

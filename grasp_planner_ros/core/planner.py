@@ -23,7 +23,7 @@ from scipy.spatial import QhullError
 from . import planar
 from .errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
 from .hull import hull_vertices
-from .pose import plane_axes, plane_normal
+from .pose import plane_axes, plane_normal, principal_axes
 from .quality import evaluate_grasp, q1_category_guaranteed
 from .result import frozen_array, GraspResult
 from .tolerances import OFFSET_ROUNDING_ULPS, REL_DEGENERATE, REL_PLANARITY
@@ -192,9 +192,7 @@ def _plan_spatial(local, centre, fingers, mu, norm, start):
     if radius == 0.0:
         raise DegenerateShapeError('need at least 3 distinct points, got 1')
     # Flat input (a polygon given in 3-D) is solved by the planar core in its own plane.
-    cov = local.T @ local
-    _, vecs = np.linalg.eigh(cov)
-    normal = vecs[:, 0]
+    normal = principal_axes(local)[2]
     thickness = float(np.max(np.abs(local @ normal)))
     hull = None
     if thickness > REL_PLANARITY * radius:

@@ -34,8 +34,20 @@ import numpy as np
 from .errors import DegenerateShapeError
 from .tolerances import ANGLE_TOL
 
-__all__ = ['oriented_normal', 'plane_normal', 'plane_axes', 'hand_frame', 'quaternion_from_matrix',
-           'matrix_from_quaternion']
+__all__ = ['principal_axes', 'oriented_normal', 'plane_normal', 'plane_axes', 'frame_from_axes',
+           'hand_frame', 'quaternion_from_matrix', 'matrix_from_quaternion']
+
+
+def principal_axes(centred):
+    """
+    Return the (3, 3) principal axes of (n, 3) *centred* points, rows by decreasing spread.
+
+    From the eigenvectors of the 3 x 3 scatter matrix (one BLAS pass over the points), so
+    the last row is the normal of the least-squares plane, the first the direction of the
+    least-squares line.
+    """
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    return vectors[:, ::-1].T
 
 
 def oriented_normal(normal):
@@ -97,26 +109,51 @@ def hand_frame(contacts, grip_center, grip_normal):
     Raises
     ------
     DegenerateShapeError
-        If the normal is zero or finger 1's contact is at the origin.
+        If the normal is zero or not finite, or finger 1's contact is at the origin or on
+        the grip axis through it.
 
     """
     contacts = np.asarray(contacts, dtype=np.float64)
-    z = np.asarray(grip_normal, dtype=np.float64)
-    length = float(np.linalg.norm(z))
-    if not 0.0 < length < math.inf:
-        raise DegenerateShapeError('grasp pose: the grip normal is zero or not finite')
-    z = z / length
     if contacts.shape[0] == 2:
         origin = 0.5 * (contacts[0] + contacts[1])
     else:
         origin = np.asarray(grip_center, dtype=np.float64)
-    x = contacts[0] - origin
-    x = x - (x @ z) * z
-    reach = float(np.linalg.norm(x))
-    if not reach > ANGLE_TOL * float(np.max(np.abs(contacts - origin))):
-        raise DegenerateShapeError('grasp pose: finger 1 lies on the grip axis')
-    x = x / reach
-    return origin, np.column_stack([x, np.cross(z, x), z])
+    reach = contacts[0] - origin
+    if not float(np.max(np.abs(reach))) > 0.0:
+        raise DegenerateShapeError('grasp pose: finger 1 lies at the origin of the hand pose')
+    return origin, frame_from_axes(reach / float(np.max(np.abs(reach))), grip_normal,
+                                   'grasp pose: the direction to finger 1')
+
+
+def frame_from_axes(x, z, name='x'):
+    """
+    Return the (3, 3) rotation with columns x' = *x* made normal to *z*, y' = z' x x', z'.
+
+    *x* and *z* are 3-vectors, not necessarily unit; *name* names *x* in the error.  Worked
+    in plain floats: numpy's
+    per-call overhead would dominate for one frame (the node builds one per finger).
+
+    Raises
+    ------
+    DegenerateShapeError
+        If *z* is zero or not finite, or *x* is parallel to it (to :data:`ANGLE_TOL`).
+
+    """
+    zx, zy, zz = (float(c) for c in z)
+    scale = math.sqrt(zx * zx + zy * zy + zz * zz)
+    if not 0.0 < scale < math.inf:
+        raise DegenerateShapeError(f'grip normal must be a finite non-zero vector, got '
+                                   f'({zx:g}, {zy:g}, {zz:g})')
+    zx, zy, zz = zx / scale, zy / scale, zz / scale
+    px, py, pz = (float(c) for c in x)
+    along = px * zx + py * zy + pz * zz
+    xx, xy, xz = px - along * zx, py - along * zy, pz - along * zz
+    length = math.sqrt(xx * xx + xy * xy + xz * xz)
+    if not length > ANGLE_TOL * math.sqrt(px * px + py * py + pz * pz):
+        raise DegenerateShapeError(f'{name} is parallel to the grip normal')
+    xx, xy, xz = xx / length, xy / length, xz / length
+    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+    return np.array([[xx, yx, zx], [xy, yy, zy], [xz, yz, zz]])
 
 
 def quaternion_from_matrix(rotation):

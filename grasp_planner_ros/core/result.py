@@ -20,6 +20,7 @@ from typing import Optional
 
 import numpy as np
 
+from .errors import DegenerateShapeError
 from .pose import hand_frame, quaternion_from_matrix
 from .tolerances import REL_EXACT
 
@@ -135,12 +136,21 @@ class GraspResult:
 
         See :mod:`grasp_planner_ros.core.pose`; a result in plane coordinates is lifted to
         z = 0 with +z as its grip normal.
+
+        Raises
+        ------
+        DegenerateShapeError
+            If finger 1 lies on the grip axis through the origin (never for a force-closure
+            optimum), or the result has no grip normal.
+
         """
         contacts, center, normal = self.contacts, self.grip_center, self.prism_axis
         if contacts.shape[1] == 2:
             contacts = np.column_stack([contacts, np.zeros(contacts.shape[0])])
             center = np.append(center, 0.0)
             normal = np.array([0.0, 0.0, 1.0])
+        if normal is None:
+            raise DegenerateShapeError('grasp pose: the result has no grip-plane normal')
         origin, rotation = hand_frame(contacts, center, normal)
         return frozen_array(origin), frozen_array(quaternion_from_matrix(rotation))
 
@@ -150,6 +160,12 @@ class GraspResult:
 
         Beside the attributes it holds ``opening``, ``grasp_pose`` (``position`` and
         ``orientation`` x, y, z, w) and ``certified``; ``upper_bound`` is null when unknown.
+
+        Raises
+        ------
+        DegenerateShapeError
+            As :attr:`grasp_pose`.
+
         """
         out = {
             'dimension': int(self.dimension),

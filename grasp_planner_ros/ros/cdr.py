@@ -393,7 +393,7 @@ def _axis(cloud, name):
 
 def _check_extent(cloud, size):
     height, width, step, row = cloud.height, cloud.width, cloud.point_step, cloud.row_step
-    if row < width * step:
+    if height > 1 and row < width * step:
         _fail(f'row_step={row} < width * point_step = {width} * {step} = {width * step}')
     need = (height - 1) * row + width * step if height and width else 0
     if size < need:
@@ -409,7 +409,9 @@ def cloud_points(cloud):
     x, y and z may each be FLOAT32 (datatype 7) or FLOAT64 (8), at any offsets within
     ``point_step`` (unaligned too), among any other fields; element 0 of each is read (a
     count of 0 counts as 1).  Rows are ``row_step`` apart, so padding at row ends is skipped;
-    organized clouds (height > 1) are flattened row by row.  ``is_bigendian`` is honoured.
+    organized clouds (height > 1) are flattened row by row; an unorganized cloud's (height 1)
+    ``row_step`` is not used, as ``sensor_msgs_py`` ignores it (some writers leave it 0).
+    ``is_bigendian`` is honoured.
     ``data`` must hold at least ``(height - 1) * row_step + width * point_step`` bytes
     (the last row needs no padding); bytes beyond are ignored.
 
@@ -431,8 +433,8 @@ def cloud_points(cloud):
     ------
     MalformedMessageError
         If field x, y or z is missing, duplicated, not FLOAT32/FLOAT64 or ends past
-        ``point_step``; if ``row_step < width * point_step``; if ``data`` is shorter than
-        the layout needs or not bytes-like.
+        ``point_step``; if ``row_step < width * point_step`` with height > 1; if ``data``
+        is shorter than the layout needs or not bytes-like.
 
     """
     axes = [_axis(cloud, name) for name in 'xyz']

@@ -51,7 +51,7 @@ from .poses import finger_frame, hand_pose, pose_from_frame
 from ..core.clouds import remove_outliers
 from ..core.errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
 from ..core.planner import plan_grasp
-from ..core.pose import plane_axes, plane_normal
+from ..core.pose import plane_axes, plane_normal, principal_axes
 from ..core.result import frozen_array, GraspResult
 from ..core.tolerances import REL_FLOAT32
 from ..core.validation import as_point_array
@@ -214,14 +214,14 @@ def _polygon_plane(points, rel_tol):
     # Allowed out-of-plane / off-line distance: relative to the polygon's size, but never
     # below the float32 rounding of Point32 coordinates of this magnitude.
     tol = max(rel_tol * radius, REL_FLOAT32 * float(np.max(np.abs(points))))
-    _, _, vt = np.linalg.svd(centred, full_matrices=False)
-    normal = plane_normal(points, vt[2] if vt.shape[0] == 3 else np.cross(vt[0], vt[1]))
+    fitted = principal_axes(centred)
+    normal = plane_normal(points, fitted[2])
     off_plane = float(np.max(np.abs(centred @ normal)))
     if off_plane > tol:
         raise InvalidShapeError(
             f'polygon is not planar: a point lies {off_plane:.3g} from the fitted plane '
             f'(tolerance {tol:.3g})')
-    width = float(np.ptp(centred @ vt[1]))
+    width = float(np.ptp(centred @ fitted[1]))
     if width <= tol:
         raise DegenerateShapeError(
             f'polygon is degenerate: its {n} points are collinear (width {width:.3g})')
@@ -361,18 +361,21 @@ def plan_mesh_arrays(vertices, triangles, header, config, solver=plan_grasp):
     """
     Plan the vertices a mesh's triangles use, (n, 3) float and (m, 3) int, header frame.
 
+    Vertices no triangle uses are ignored, even if not finite.
+
     Raises
     ------
     InvalidShapeError
-        No vertices or no triangles, more than ``max_vertices``, non-finite vertices, or a
-        triangle index out of range.
+        No vertices or no triangles, more than ``max_vertices``, a used vertex not finite,
+        or a triangle index out of range.
+    GraspPlanningError
+        Whatever the solver raises for the used vertices (two fingers on a solid, ...).
 
     """
     _check_size(vertices.shape[0], 'mesh', config)
     if not vertices.shape[0] or not triangles.shape[0]:
         raise InvalidShapeError(
             f'mesh is empty: {vertices.shape[0]} vertices, {triangles.shape[0]} triangles')
-    vertices = as_point_array(vertices, dims=(3,), name='mesh vertices')
     if triangles.min() < 0 or triangles.max() >= vertices.shape[0]:
         bad = int(np.argmax((triangles.max(axis=1) >= vertices.shape[0])
                             | (triangles.min(axis=1) < 0)))
@@ -382,7 +385,8 @@ def plan_mesh_arrays(vertices, triangles, header, config, solver=plan_grasp):
     # Only the vertices used by a triangle belong to the surface (a mask: no sort).
     used = np.zeros(vertices.shape[0], dtype=bool)
     used[triangles.ravel()] = True
-    return plan_from_shape(vertices[used], config, header, solver)
+    surface = as_point_array(vertices[used], dims=(3,), name='mesh vertices')
+    return plan_from_shape(surface, config, header, solver)
 
 
 def plan_cloud_points(points, header, config, solver=plan_grasp):
@@ -396,6 +400,8 @@ def plan_cloud_points(points, header, config, solver=plan_grasp):
     ------
     InvalidShapeError
         No points, or more than ``max_vertices``.
+    GraspPlanningError
+        Whatever the solver raises for the points kept (two fingers on a solid, ...).
 
     """
     _check_size(points.shape[0], 'point cloud', config)

@@ -32,9 +32,11 @@ parameters, QoS, threads and callbacks.
 """
 
 from collections import deque
-from concurrent.futures import ThreadPoolExecutor
 from functools import partial
+import itertools
 import json
+import os
+import queue
 import sys
 import threading
 import time
@@ -150,8 +152,10 @@ class GraspPlannerNode(Node):
     message's bytes; one worker thread parses, plans and publishes queued messages and
     re-plans, in order.  ``~/plan`` is a coroutine: it hands its plan to a second thread
     and awaits it, so the executor goes on serving subscriptions and parameter services.
-    Every exception in planning is caught, logged in one line and counted (diagnostics);
-    neither thread can end before the node is destroyed.
+    Plans publish in the order they took their input: one that finishes after a later one
+    has published publishes nothing (``~/plan`` still answers with it).  Every exception
+    in planning is caught, logged in one line and counted (diagnostics); neither thread
+    can end before the node is destroyed.
 
     Parameters
     ----------
@@ -183,18 +187,22 @@ class GraspPlannerNode(Node):
         self._solver = solver
         self.stats = PlannerStats()
         self._lock = threading.Lock()          # guards _latest and _mesh_cache
-        self._publish_lock = threading.Lock()  # keeps the outputs of one plan together
+        self._publish_lock = threading.Lock()  # keeps one plan's outputs together, in order
         self._latest = None                    # (topic, type name, bytes, stamp or None)
-        self._mesh_cache = (None, None)        # (mesh_file, loaded shape)
+        self._mesh_cache = (None, None)        # ((mesh_file, mtime, size), loaded shape)
+        self._tickets = itertools.count(1)     # plans in the order they take their input
+        self._published = 0                    # the ticket of the last plan published
         self._jobs = deque()                   # input tuples or _REPLAN, oldest first
         self._jobs_ready = threading.Condition()
         self._stopping = False
         self._worker = threading.Thread(target=self._work, name='grasp_planner_worker',
                                         daemon=True)
-        self._service_pool = ThreadPoolExecutor(max_workers=1,
-                                                thread_name_prefix='grasp_planner_service')
+        self._service_jobs = queue.SimpleQueue()   # awaited Futures of ~/plan, or None: stop
+        self._service = threading.Thread(target=self._serve, name='grasp_planner_service',
+                                         daemon=True)
         self._create_interfaces()
         self._worker.start()
+        self._service.start()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         if self._config.mesh_file:
@@ -226,12 +234,13 @@ class GraspPlannerNode(Node):
                                         qos, event_callbacks=events, raw=True)
 
     def _on_incompatible_qos(self, topic, info):
+        policy = qos_policy_name_from_kind(info.last_policy_kind)
+        hint = ''
+        if policy == 'RELIABILITY':
+            hint = ': a best-effort (sensor-data) publisher needs input_reliability:=best_effort'
         self.get_logger().warning(
-            f'{topic}: a publisher offers QoS incompatible with this subscription '
-            f'(policy {qos_policy_name_from_kind(info.last_policy_kind)}); its messages never '
-            'arrive.  A '
-            'best-effort (sensor-data) publisher needs input_reliability:=best_effort',
-            throttle_duration_sec=5.0)
+            f'{topic}: a publisher offers QoS incompatible with this subscription (policy '
+            f'{policy}), so its messages never arrive{hint}', throttle_duration_sec=5.0)
 
     @property
     def config(self):
@@ -366,23 +375,34 @@ class GraspPlannerNode(Node):
 
     def _plan_input(self, config, job):
         topic, msgtype, data, stamp = job
+        ticket = next(self._tickets)
         header = None
         if stamp is not None:
             header = Header(frame_id=config.mesh_frame_id, stamp=stamp)
         out = plan_from_bytes(msgtype, data, config, header, solver=self._solver)
-        self._publish(out, config)
+        if not out.poses.header.frame_id:
+            self.get_logger().warning(f'{topic}: the input has an empty frame_id, so the '
+                                      'grasp has none either', throttle_duration_sec=5.0)
+        self._publish(out, ticket)
         return out
 
     def _plan_file(self, config):
+        ticket = next(self._tickets)
+        path = config.mesh_file
+        try:
+            info = os.stat(path)
+            key = (path, info.st_mtime_ns, info.st_size)   # a rewritten file is reloaded
+        except OSError:
+            key = (path, None, None)                       # builtin:NAME, or load_shape says
         with self._lock:
-            name, shape = self._mesh_cache
-        if name != config.mesh_file:
-            shape = load_shape(config.mesh_file)
+            cached, shape = self._mesh_cache
+        if cached != key:
+            shape = load_shape(path)
             with self._lock:
-                self._mesh_cache = (config.mesh_file, shape)
+                self._mesh_cache = (key, shape)
         header = Header(frame_id=config.mesh_frame_id, stamp=self.get_clock().now().to_msg())
         out = plan_from_shape(shape, config, header, solver=self._solver)
-        self._publish(out, config)
+        self._publish(out, ticket)
         return out
 
     def _plan_latest(self, config):
@@ -395,11 +415,20 @@ class GraspPlannerNode(Node):
             return None
         return self._plan_input(config, latest)
 
-    def _publish(self, out, config):
+    def _publish(self, out, ticket):
+        """
+        Publish a plan's outputs unless a plan that took its input later has published.
+
+        The worker and ~/plan plan at the same time, so a slow ~/plan could otherwise
+        latch an older shape's grasp over a newer one.
+        """
         with self._publish_lock:
+            if ticket < self._published:
+                return
+            self._published = ticket
             self._contacts_pub.publish(out.poses)
             self._pose_pub.publish(out.pose)
-            if config.publish_markers:
+            if self._config.publish_markers:      # the current value: it may have changed
                 self._markers_pub.publish(out.markers)
 
     # -- ~/plan and diagnostics ------------------------------------------------------------
@@ -407,9 +436,7 @@ class GraspPlannerNode(Node):
     async def _on_plan(self, request, response):
         """Plan on the service thread and await it: the executor is never blocked."""
         done = Future()
-        planned = self._service_pool.submit(self._attempt, '~/plan', self._plan_latest,
-                                            self._config)
-        planned.add_done_callback(partial(self._service_done, done))
+        self._service_jobs.put(done)
         out, error = await done
         if error is not None:
             response.success, response.message = False, error
@@ -420,15 +447,17 @@ class GraspPlannerNode(Node):
             response.message = json.dumps(out.result.to_dict())
         return response
 
-    def _service_done(self, done, planned):
-        """Service thread: hand the plan to the awaiting coroutine and wake the executor."""
-        if planned.cancelled():
-            done.set_result((None, 'the node is shutting down'))
-        elif planned.exception() is not None:   # only BaseException escapes _attempt
-            done.set_result((None, f'planning failed: {planned.exception()!r}'))
-        else:
-            done.set_result(planned.result())
-        self._plan_done.trigger()
+    def _serve(self):
+        """Service thread: plan each ~/plan request in turn, until destroyed."""
+        while True:
+            done = self._service_jobs.get()
+            if done is None:
+                return
+            done.set_result(self._attempt('~/plan', self._plan_latest, self._config))
+            try:
+                self._plan_done.trigger()      # wake the executor to resume the coroutine
+            except Exception:  # noqa: B902 - InvalidHandle: the node is being destroyed
+                return
 
     def _publish_diagnostics(self):
         self._diagnostics_pub.publish(diagnostic_array(
@@ -440,9 +469,12 @@ class GraspPlannerNode(Node):
         with self._jobs_ready:
             self._stopping = True
             self._jobs_ready.notify()
-        if self._worker.is_alive() and self._worker is not threading.current_thread():
-            self._worker.join(timeout=_WORKER_JOIN_S)
-        self._service_pool.shutdown(wait=False, cancel_futures=True)
+        self._service_jobs.put(None)
+        # Both threads are daemons: a plan still running after the wait ends with the
+        # process and publishes nothing (its publishers are gone with the node).
+        for thread in (self._worker, self._service):
+            if thread.is_alive() and thread is not threading.current_thread():
+                thread.join(timeout=_WORKER_JOIN_S)
         return super().destroy_node()
 
 

@@ -218,7 +218,7 @@ class ParameterSpec:
         if self.kind is int:
             low, high = self.bounds()
             desc.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
-        elif self.kind is float:
+        elif self.kind is float and (self.minimum is not None or self.maximum is not None):
             low, high = self.bounds()
             desc.floating_point_range = [FloatingPointRange(from_value=float(low),
                                                             to_value=float(high), step=0.0)]
@@ -307,8 +307,7 @@ PARAMETERS = (
         description='Neighbours of the outlier filter (points).'),
     ParameterSpec(
         'cloud_outlier_std_ratio', float, DEFAULT_STD_RATIO, field='cloud_outlier_std_ratio',
-        minimum=0.0, rule=check_std_ratio, rule_text='greater than 0, finite', option=True,
-        metavar='RATIO',
+        rule=check_std_ratio, rule_text='finite, > 0', option=True, metavar='RATIO',
         description='Standard-deviation ratio of the outlier filter (dimensionless); '
                     'smaller removes more.'),
     ParameterSpec(

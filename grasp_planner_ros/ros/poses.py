@@ -21,14 +21,10 @@ normal), +z along the grip-plane normal, +y = z cross x.  The hand pose is
 quaternion functions (:mod:`grasp_planner_ros.core.pose`).
 """
 
-import math
-
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 import numpy as np
 
-from ..core.errors import DegenerateShapeError
-from ..core.pose import matrix_from_quaternion, quaternion_from_matrix
-from ..core.tolerances import ANGLE_TOL
+from ..core.pose import frame_from_axes, matrix_from_quaternion, quaternion_from_matrix
 
 __all__ = ['pose_from_frame', 'pose_from_quaternion', 'frame_from_pose', 'grasp_from_poses',
            'finger_frame', 'hand_pose']
@@ -79,19 +75,4 @@ def finger_frame(push, grip_normal):
         not finite.
 
     """
-    # Three-vectors in plain floats: numpy's per-call overhead would dominate here.
-    zx, zy, zz = (float(c) for c in grip_normal)
-    scale = math.sqrt(zx * zx + zy * zy + zz * zz)
-    if not 0.0 < scale < math.inf:
-        raise DegenerateShapeError(f'grip normal must be a finite non-zero vector, got '
-                                   f'({zx:g}, {zy:g}, {zz:g})')
-    zx, zy, zz = zx / scale, zy / scale, zz / scale
-    px, py, pz = (float(c) for c in push)
-    along = px * zx + py * zy + pz * zz
-    xx, xy, xz = px - along * zx, py - along * zy, pz - along * zz
-    length = math.sqrt(xx * xx + xy * xy + xz * xz)
-    if not length > ANGLE_TOL:
-        raise DegenerateShapeError('finger push direction is parallel to the grip normal')
-    xx, xy, xz = xx / length, xy / length, xz / length
-    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
-    return np.array([[xx, yx, zx], [xy, yy, zy], [xz, yz, zz]])
+    return frame_from_axes(push, grip_normal, 'finger push direction')
