@@ -38,6 +38,8 @@ ROS_WHEELS = [
 # The 3-D search's kernels, compiled when the package is built (never at run time).  One
 # .pyx per search; the closed forms they share are cimported from _closed_forms.pxd.
 KERNELS = ['_closed_forms', '_ascent', '_enumeration', '_pruned', '_boxes', '_band']
+# The core's own kernel: the k-nearest-neighbour scores of the cloud outlier filter.
+CORE_KERNELS = ['_neighbours']
 # Portable flags only (no -march=native).  -fno-math-errno lets sqrt inline and vectorise;
 # -fno-trapping-math and -fno-signed-zeros let the selects of the branch-free loops
 # vectorise.  Neither reassociates, so results do not depend on the vector width.
@@ -45,10 +47,12 @@ KERNEL_FLAGS = ['-O3', '-fno-math-errno', '-fno-trapping-math', '-fno-signed-zer
 
 
 def kernel_extensions():
-    """Return the Cython extensions of grasp_planner_ros.core.prism, one per kernel."""
-    base = os.path.join(package_name, 'core', 'prism')
-    exts = [Extension(f'{package_name}.core.prism.{n}', [os.path.join(base, n + '.pyx')],
-                      extra_compile_args=KERNEL_FLAGS) for n in KERNELS]
+    """Return the Cython extensions: one per kernel of core.prism and of core."""
+    exts = []
+    for package, names in (('core.prism', KERNELS), ('core', CORE_KERNELS)):
+        base = os.path.join(package_name, *package.split('.'))
+        exts += [Extension(f'{package_name}.{package}.{n}', [os.path.join(base, n + '.pyx')],
+                           extra_compile_args=KERNEL_FLAGS) for n in names]
     return cythonize(exts, compiler_directives={'language_level': 3}, quiet=True)
 
 

@@ -40,7 +40,7 @@ import zlib
 
 from _bench_rows import git_describe, load_text, machine_text
 from grasp_planner_ros import plan_grasp
-from grasp_planner_ros.core import clouds
+from grasp_planner_ros.core import outliers
 import numpy as np
 import trimesh
 
@@ -240,10 +240,10 @@ def study_scan(name, kind, mesh, view, direction, full):
            'raw_ms': raw_ms, 'configs': {}}
     for k, ratio in itertools.product(NEIGHBOURS, STD_RATIOS):
         start = time.perf_counter()
-        keep = clouds.outlier_mask(noisy, neighbours=k, std_ratio=ratio)
+        keep = outliers.outlier_mask(noisy, neighbours=k, std_ratio=ratio)
         filter_ms = 1e3 * (time.perf_counter() - start)
         result, plan_ms = _plan(noisy[keep])
-        keep_clean = clouds.outlier_mask(clean, neighbours=k, std_ratio=ratio)
+        keep_clean = outliers.outlier_mask(clean, neighbours=k, std_ratio=ratio)
         row['configs'][(k, ratio)] = {
             'result': result, 'filter_ms': filter_ms, 'plan_ms': plan_ms,
             'removed': 100.0 * (1.0 - keep.mean()),
@@ -381,7 +381,7 @@ def _object_table(rows, key):
 
 
 def _conclusions(summary, best, med, rows):
-    default = (clouds.DEFAULT_NEIGHBOURS, clouds.DEFAULT_STD_RATIO)
+    default = (outliers.DEFAULT_NEIGHBOURS, outliers.DEFAULT_STD_RATIO)
     s, d = summary[best], summary[default]
     raw = _median([abs(_size_error(r['raw'], r['clean'])) for r in rows])
     agree = ('The defaults of `grasp_planner_ros.core.clouds` are this setting'
@@ -488,7 +488,7 @@ def main(argv=None):
     parser.add_argument('--out', type=Path, default=ROOT / 'docs' / 'bench_outliers.md')
     args = parser.parse_args(argv)
     start = (time.perf_counter(), load_text())
-    default = (clouds.DEFAULT_NEIGHBOURS, clouds.DEFAULT_STD_RATIO)
+    default = (outliers.DEFAULT_NEIGHBOURS, outliers.DEFAULT_STD_RATIO)
     if not args.meshes.is_dir():
         print(f'meshes folder {args.meshes} not found: the shared meshes are skipped, only '
               'the generated solids are scanned', flush=True)

@@ -26,7 +26,7 @@ import threading
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PolygonStamped, PoseArray
 from grasp_planner_ros import plan_grasp
-from grasp_planner_ros.core.clouds import remove_outliers
+from grasp_planner_ros.core.outliers import remove_outliers
 from grasp_planner_ros.ros.conversions import (cloud_from_points, mesh_from_arrays,
                                                polygon_from_points)
 from grasp_planner_ros.ros.node import output_qos

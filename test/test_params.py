@@ -25,8 +25,8 @@ from dataclasses import fields, replace
 import math
 import os
 
-from grasp_planner_ros.core.clouds import remove_outliers
 from grasp_planner_ros.core.errors import GraspPlanningError, InvalidParameterError
+from grasp_planner_ros.core.outliers import remove_outliers
 from grasp_planner_ros.core.validation import FINGER_COUNTS, MAX_NEIGHBOURS, NORMS
 from grasp_planner_ros.ros import bag
 from grasp_planner_ros.ros.node import GraspPlannerNode

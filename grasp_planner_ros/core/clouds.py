@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Point clouds: PCL ``.pcd`` and point-only ``.ply`` files, and statistical outlier removal.
+Point cloud files: PCL ``.pcd`` and point-only ``.ply``.
 
 Readers return (n, 3) float64 arrays of the finite points, in the file's own frame and units
 (a PCD ``VIEWPOINT`` is validated but not applied, as PCL's reader does).  Points with a NaN
@@ -21,10 +21,7 @@ or infinite coordinate (the holes of organized clouds) are dropped.  Errors abou
 its header or its layout are :class:`ShapeLoadError`; a file that parses but holds no finite
 point raises :class:`InvalidShapeError`.
 
-:func:`remove_outliers` is the statistical outlier removal of PCL's
-``StatisticalOutlierRemoval``: hulls of raw sensor points are set by their worst outliers
-(flying pixels at depth edges), and this filter removes most of them before planning; see
-``docs/bench_outliers.md`` for the study behind its defaults.
+Sensor clouds have flying pixels that set the hull: :mod:`.outliers` removes them.
 """
 
 import math
@@ -32,23 +29,10 @@ import os
 import struct
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .errors import InvalidShapeError, ShapeLoadError
-from .tolerances import REL_OUTLIER_SLACK
-from .validation import as_point_array, check_neighbours, check_std_ratio
 
-__all__ = ['DEFAULT_NEIGHBOURS', 'DEFAULT_STD_RATIO', 'lzf_decompress',
-           'outlier_mask', 'ply_is_point_cloud', 'read_pcd', 'read_ply_points',
-           'remove_outliers']
-
-#: Default number of nearest neighbours (the point itself excluded) whose mean distance
-#: scores a point (PCL's ``MeanK``); chosen by ``benchmarks/bench_outliers.py``.
-DEFAULT_NEIGHBOURS = 8
-
-#: Default multiple of the standard deviation of the scores above their mean beyond which a
-#: point is an outlier (PCL's ``StddevMulThresh``); chosen by ``benchmarks/bench_outliers.py``.
-DEFAULT_STD_RATIO = 3.0
+__all__ = ['lzf_decompress', 'ply_is_point_cloud', 'read_pcd', 'read_ply_points']
 
 #: PCD header keys, in the order the format writes them.
 _PCD_KEYS = ('VERSION', 'FIELDS', 'SIZE', 'TYPE', 'COUNT', 'WIDTH', 'HEIGHT', 'VIEWPOINT',
@@ -473,63 +457,3 @@ def read_ply_points(path):
     if vertices is None or len(vertices) == 0 or (faces is not None and len(faces)):
         raise ShapeLoadError(f'cannot load point cloud {name}: no vertices read')
     return _finite_points(np.asarray(vertices, dtype=np.float64).reshape(-1, 3), name)
-
-
-def outlier_mask(points, neighbours=DEFAULT_NEIGHBOURS, std_ratio=DEFAULT_STD_RATIO):
-    """
-    Return the keep mask of statistical outlier removal (PCL's StatisticalOutlierRemoval).
-
-    Each point's score is its mean Euclidean distance to its *neighbours* nearest other
-    points (``cKDTree.query`` with k = neighbours + 1, one thread, the first column, the point
-    itself, dropped).  A point is kept when its score is at most mean + std_ratio * std of all
-    scores (std with Bessel's correction, ddof = 1, as PCL and Open3D compute it), up to a
-    relative slack :data:`~grasp_planner_ros.core.tolerances.REL_OUTLIER_SLACK` for rounding.
-
-    Parameters
-    ----------
-    points : (n, d) array_like, d = 2 or 3, finite
-        The cloud, any units.
-    neighbours : int, 1 to :data:`~grasp_planner_ros.core.validation.MAX_NEIGHBOURS`
-        Neighbours per score (PCL's MeanK).
-    std_ratio : float, finite, > 0
-        Threshold in standard deviations (PCL's StddevMulThresh).
-
-    Returns
-    -------
-    (n,) bool array
-        True for the points kept.  A cloud of at most *neighbours* points has no statistics
-        to judge by: every point is kept.
-
-    Raises
-    ------
-    InvalidShapeError
-        Points not an (n, 2) or (n, 3) array, empty, or not finite.
-    InvalidParameterError
-        *neighbours* not an integer from 1 to 1000, *std_ratio* not finite and > 0.
-
-    """
-    k = check_neighbours(neighbours)
-    ratio = check_std_ratio(std_ratio)
-    pts = as_point_array(points, dims=(2, 3), name='points')
-    if len(pts) <= k:
-        return np.ones(len(pts), dtype=bool)
-    distances, _ = cKDTree(pts).query(pts, k=k + 1, workers=1)
-    scores = distances[:, 1:].mean(axis=1)
-    threshold = scores.mean() + ratio * scores.std(ddof=1)
-    return scores <= threshold * (1.0 + REL_OUTLIER_SLACK)
-
-
-def remove_outliers(points, neighbours=DEFAULT_NEIGHBOURS, std_ratio=DEFAULT_STD_RATIO):
-    """
-    Return the points that statistical outlier removal keeps, in input order.
-
-    Parameters and rules as :func:`outlier_mask`.
-
-    Returns
-    -------
-    (k, d) float64 array, input units and frame
-        ``points[outlier_mask(points, neighbours, std_ratio)]``.
-
-    """
-    pts = as_point_array(points, dims=(2, 3), name='points')
-    return pts[outlier_mask(pts, neighbours, std_ratio)]

@@ -48,8 +48,8 @@ from . import cdr
 from .markers import copy_header, grasp_markers
 from .params import PlannerConfig
 from .poses import finger_frame, hand_pose, pose_from_frame
-from ..core.clouds import remove_outliers
 from ..core.errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
+from ..core.outliers import remove_outliers
 from ..core.planner import plan_grasp
 from ..core.pose import plane_axes, plane_normal, principal_axes
 from ..core.result import frozen_array, GraspResult
@@ -394,7 +394,7 @@ def plan_cloud_points(points, header, config, solver=plan_grasp):
     Plan a point cloud's finite (k, 3) *points*, header frame, outliers removed first.
 
     With ``config.cloud_outlier_filter`` the statistical outlier filter
-    (:func:`~grasp_planner_ros.core.clouds.remove_outliers`) runs before the hull.
+    (:func:`~grasp_planner_ros.core.outliers.remove_outliers`) runs before the hull.
 
     Raises
     ------

@@ -44,8 +44,8 @@ from typing import Callable, Optional
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType)
 
-from ..core.clouds import DEFAULT_NEIGHBOURS, DEFAULT_STD_RATIO
 from ..core.errors import InvalidParameterError
+from ..core.outliers import DEFAULT_NEIGHBOURS, DEFAULT_STD_RATIO
 from ..core.tolerances import REL_PLANARITY
 from ..core.validation import (check_fingers, check_friction, check_neighbours, check_norm,
                                check_std_ratio, FINGER_COUNTS, MAX_NEIGHBOURS, MIN_FRICTION,
