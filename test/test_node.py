@@ -337,9 +337,9 @@ def _plan_until(probe, text, timeout=TIMEOUT):
             return message
 
 
-def _start(args):
+def _start(args, **env):
     return subprocess.Popen([planner_executable(), *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, **env})
 
 
 def test_executable_with_ros_args(ros, tmp_path):
@@ -426,3 +426,24 @@ def test_sigint_while_planning_and_publishing_exits_cleanly(ros, during):
     assert code == 0, err
     for text in ('Traceback', 'Exception in thread', 'RCLError'):
         assert text not in err + out, err
+
+
+@pytest.mark.slow
+def test_large_message_profile_loads_and_carries_a_large_mesh(ros):
+    # The shipped Fast DDS profile: a node using it talks to default participants, and a
+    # 1.7 MB mesh (the bunny's size) gets through.  A profile Fast DDS cannot parse would
+    # print an XMLPARSER error.
+    profile = os.path.join(REPO, 'config', 'fastdds_large_messages.xml')
+    ns = unique_namespace('shm')
+    proc = _start(['--ros-args', '-r', f'__ns:={ns}'], FASTRTPS_DEFAULT_PROFILES_FILE=profile)
+    try:
+        probe = ros.add(Probe(ros.context, ns))
+        assert probe.wait_connected(STARTUP_TIMEOUT), 'subprocess node not discovered'
+        sphere = trimesh.creation.icosphere(subdivisions=6)      # 40962 vertices
+        msg = mesh_from_arrays(sphere.vertices, sphere.faces)
+        probe.mesh_pub.publish(msg)
+        assert probe.wait_for(lambda: len(probe.poses) >= 1, timeout=STARTUP_TIMEOUT)
+    finally:
+        code, out, err = interrupt(proc, EXIT_TIMEOUT)
+    assert code == 0, err
+    assert 'XMLPARSER' not in out + err and 'Error' not in out + err, out + err

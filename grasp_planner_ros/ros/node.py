@@ -478,8 +478,16 @@ class GraspPlannerNode(Node):
         return super().destroy_node()
 
 
+#: The process's GIL switch interval under main() (s).  A subscription callback wakes the
+#: worker, which then waits for the executor thread to block in its wait set or for this
+#: interval (5 ms by default) to pass; 0.1 ms cuts that hand-off from about 0.7 ms to
+#: 0.2 ms.  The planning kernels release the GIL, so they do not pay for the switches.
+SWITCH_INTERVAL_S = 1e-4
+
+
 def main(args=None):
     """Run the node until SIGINT or SIGTERM; return 0, or 2 for invalid start-up parameters."""
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     rclpy.init(args=args)
     node = None
     status = 0
