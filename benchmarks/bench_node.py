@@ -16,8 +16,8 @@
 End-to-end latency and sustained rate of the grasp_planner node over real DDS.
 
 Usage: ``.venv/bin/python benchmarks/bench_node.py [--quick] [--count N] [--seconds S]
-[--out PATH]``.  The full run writes ``docs/bench_node.md``; ``--quick`` (10 messages,
-5 s streams) only prints, unless ``--out`` is given.
+[--no-profile] [--out PATH]``.  The full run writes ``docs/bench_node.md``; ``--quick``
+(10 messages, 5 s streams) only prints, unless ``--out`` is given.
 
 Starts the installed ``grasp_planner`` (one fresh process per phase, so that its
 ``/diagnostics`` counters belong to that phase alone) and a raw echo process (this script
@@ -41,14 +41,29 @@ bunny is missing), with the node's outlier filter on (default) and off.
 Sustained: 200-vertex polygons at 100 Hz and 20,000-point clouds at 30 Hz (filter on and
 off), sleep-corrected against an absolute schedule; PoseArrays received are counted by
 stamp against those sent, and the node's ``/diagnostics`` is read after the stream.
+
+The node's parameters are its defaults (``PlannerConfig()``: the outlier filter's
+neighbours and std_ratio, the input queue depth), except ``output_queue_depth`` and
+``cloud_outlier_filter``, which the rows name.
+
+Large-message profile: afterwards the bunny mesh and the clouds (latency and 30 Hz streams)
+are measured again in a child process of this script (``--profile-run``, hidden), with
+``FASTRTPS_DEFAULT_PROFILES_FILE`` pointing at ``config/fastdds_large_messages.xml`` in
+its environment, so that it, its echo process and its nodes all load the profile before
+rclpy starts; their core plan is timed in that child.  Every process's mapped Fast DDS
+shared-memory segments are read from ``/proc/<pid>/maps`` and reported, which shows the
+profile took effect.  ``--no-profile`` skips this part.
 """
 
 import argparse
+from collections import namedtuple
 import datetime
 from importlib import metadata
+import json
 import os
 from pathlib import Path
 import platform
+import re
 import shlex
 import signal
 import statistics
@@ -58,8 +73,10 @@ import sys
 import tempfile
 import threading
 import time
+from xml.etree import ElementTree
 
-if '--echo' not in sys.argv:    # the echo subprocess inherits the parent's domain
+# The echo subprocess and the profile child are given their domain by their parent.
+if not any(arg.split('=')[0] in ('--echo', '--profile-run') for arg in sys.argv[1:]):
     os.environ['ROS_DOMAIN_ID'] = str(os.getpid() % 90 + 10)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
@@ -67,11 +84,12 @@ from _bench_rows import git_describe  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PolygonStamped, PoseArray  # noqa: E402
 from grasp_planner_ros import plan_grasp  # noqa: E402
-from grasp_planner_ros.core.clouds import remove_outliers  # noqa: E402
+from grasp_planner_ros.core.outliers import remove_outliers  # noqa: E402
 from grasp_planner_ros.ros import cdr  # noqa: E402
 from grasp_planner_ros.ros.conversions import (cloud_from_points, mesh_from_arrays,  # noqa: E402
                                                plan_from_bytes, polygon_from_points)
-from grasp_planner_ros.ros.node import DIAGNOSTICS_QOS, input_qos, output_qos  # noqa: E402
+from grasp_planner_ros.ros.node import (DIAGNOSTICS_QOS, input_qos, output_qos,  # noqa: E402
+                                        SWITCH_INTERVAL_S)
 from grasp_planner_ros.ros.params import PlannerConfig  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
@@ -86,6 +104,13 @@ from visualization_msgs.msg import MarkerArray  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 BUNNY = ROOT.parent / 'shared' / 'meshes' / 'stanford-bunny.obj'
 DOC = ROOT / 'docs' / 'bench_node.md'
+#: The shipped Fast DDS profile with a large shared-memory segment, the variable that loads
+#: it, and the label suffix of the rows measured with it.
+PROFILE = ROOT / 'config' / 'fastdds_large_messages.xml'
+PROFILE_ENV = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+PROFILE_LABEL = ', large-message profile'
+#: The profile child's ROS_DOMAIN_ID is this process's plus this (10..99 -> 110..199).
+PROFILE_DOMAIN_OFFSET = 100
 
 #: Longest wait for one reply, and for a subprocess to come up (generous: a fresh process
 #: pays the numpy, scipy and rclpy imports, more on a loaded or slow machine) or to exit.
@@ -119,14 +144,25 @@ STREAM_SEC = 100000
 
 
 class Echo(Node):
-    """Republish every shape's bytes unchanged: the transport cost of a same-size message."""
+    """Republish every shape's bytes unchanged, or acknowledge them with a tiny message."""
 
     def __init__(self):
-        """Echo object_<kind> -> echo_<kind> for the three kinds, raw bytes both ways."""
+        """
+        Echo ``object_<kind>`` -> ``echo_<kind>``, and ack ``oneway_<kind>``, raw bytes.
+
+        Each ``oneway_<kind>`` message is answered with an empty PoseArray on ``ack``: the
+        transport of the shape one way and of a small reply back, the floor of what the
+        planner's round trip can be.
+        """
         super().__init__('echo')
-        for topic, cls, echo_topic, _ in KINDS.values():
+        ack = self.create_publisher(PoseArray, 'ack', input_qos(10))
+        ack_bytes = serialize_message(PoseArray())
+        for kind, (topic, cls, echo_topic, _) in KINDS.items():
             pub = self.create_publisher(cls, echo_topic, input_qos(10))
             self.create_subscription(cls, topic, pub.publish, input_qos(10), raw=True)
+            self.create_subscription(cls, f'oneway_{kind}',
+                                     lambda _data: ack.publish(ack_bytes), input_qos(10),
+                                     raw=True)
 
 
 def run_echo():
@@ -161,6 +197,10 @@ class Probe(Node):
         self.diagnostics = []   # (arrival time, {key: value}) of this planner's status
         self.pubs = {kind: self.create_publisher(cls, f'{namespace}/{topic}', input_qos(10))
                      for kind, (topic, cls, _, _) in KINDS.items()}
+        if not planner:
+            for kind, (_, cls, _, _) in KINDS.items():
+                self.pubs['oneway', kind] = self.create_publisher(
+                    cls, f'{namespace}/oneway_{kind}', input_qos(10))
         self.subs = []
         if planner:
             # The node runs with output_queue_depth STREAM_DEPTH and so do we: a reliable
@@ -174,6 +214,7 @@ class Probe(Node):
         else:
             for _, cls, echo_topic, _ in KINDS.values():
                 self._listen(echo_topic, cls, input_qos(10), True)
+            self._listen('ack', PoseArray, input_qos(10), True)
 
     def _listen(self, topic, cls, qos, raw):
         self.times[topic] = []
@@ -215,7 +256,8 @@ class Probe(Node):
 
     def connected(self, kinds):
         """Whether the far end subscribes our *kinds*' inputs and publishes every reply."""
-        return (all(self.pubs[k].get_subscription_count() > 0 for k in kinds)
+        return (all(p.get_subscription_count() > 0 for k, p in self.pubs.items()
+                    if k in kinds or isinstance(k, tuple))
                 and all(s.get_publisher_count() > 0 for s in self.subs))
 
 
@@ -308,13 +350,20 @@ class Shape:
         self.label, self.kind, self.data = label, kind, data
         self.core_input, self.config = core_input, config
 
+    @property
+    def filtered(self):
+        """Whether the node filters this input (a cloud, with the filter on)."""
+        return self.kind == 'cloud' and self.config.cloud_outlier_filter
+
+    def filtered_points(self):
+        """Run the node's outlier filter alone, with its parameters (filtered clouds only)."""
+        return remove_outliers(self.core_input,
+                               neighbours=self.config.cloud_outlier_neighbours,
+                               std_ratio=self.config.cloud_outlier_std_ratio)
+
     def core(self):
         """Run what the core alone does for this input (filter included when it is on)."""
-        points = self.core_input
-        if self.kind == 'cloud' and self.config.cloud_outlier_filter:
-            points = remove_outliers(points, neighbours=self.config.cloud_outlier_neighbours,
-                                     std_ratio=self.config.cloud_outlier_std_ratio)
-        return plan_grasp(points)
+        return plan_grasp(self.filtered_points() if self.filtered else self.core_input)
 
     def parse(self):
         """Run the node's parse alone (bytes -> float64 arrays)."""
@@ -358,7 +407,7 @@ def _shapes(notes):
 
 
 def _round_trip(probe, kind, data, replies):
-    """Publish *data*; return the ms until the next message of each reply topic."""
+    """Publish *data* on ``pubs[kind]``; return the ms until each reply topic's next one."""
     counts = [probe.count(topic) + 1 for topic in replies]
     t0 = time.perf_counter()
     probe.pubs[kind].publish(data)
@@ -372,10 +421,11 @@ def _round_trip(probe, kind, data, replies):
 
 def _latency(planner, echo, shape, count):
     """Time *count* messages of *shape* end to end, through the echo and in-process."""
-    cols = {k: [] for k in ('e2e', 'markers', 'echo', 'core', 'bytes', 'parse', 'outputs',
-                            'marker_build')}
+    cols = {k: [] for k in ('e2e', 'markers', 'echo', 'oneway', 'core', 'bytes', 'parse',
+                            'outputs', 'marker_build', 'filter')}
     for i in range(WARMUP + count):
         core_ms, _ = _timed(shape.core)
+        filter_ms = _timed(shape.filtered_points)[0] if shape.filtered else None
         parse_ms, _ = _timed(shape.parse)
         bytes_ms, out = _timed(shape.plan_from_bytes)
         # What the node's publish converts before grasp_contacts leaves, and the markers
@@ -386,12 +436,16 @@ def _latency(planner, echo, shape, count):
         e2e, markers = _round_trip(planner, shape.kind, shape.data,
                                    ('grasp_contacts', 'grasp_markers'))
         (echo_ms,) = _round_trip(echo, shape.kind, shape.data, (KINDS[shape.kind][2],))
+        (oneway_ms,) = _round_trip(echo, ('oneway', shape.kind), shape.data, ('ack',))
         if i >= WARMUP:
             for key, value in (('e2e', e2e), ('markers', markers), ('echo', echo_ms),
+                               ('oneway', oneway_ms),
                                ('core', core_ms), ('bytes', bytes_ms), ('parse', parse_ms),
-                               ('outputs', outputs_ms), ('marker_build', marker_ms)):
-                cols[key].append(value)
-    return {k: _stats(v) for k, v in cols.items()}
+                               ('outputs', outputs_ms), ('marker_build', marker_ms),
+                               ('filter', filter_ms)):
+                if value is not None:
+                    cols[key].append(value)
+    return {k: _stats(v) for k, v in cols.items() if v}
 
 
 def _sustained(probe, shape, rate, seconds):
@@ -512,13 +566,59 @@ class Bench:
         self.echo_log.close()
 
 
-def _run(args, notes):
-    """Run every phase; return (latency rows, sustained rows, per-planner log notes)."""
+def _segments(pid):
+    """
+    Return the sizes (MB) of the Fast DDS shared-memory segments process *pid* maps.
+
+    A participant maps its own segment and those of the participants it has talked to, so
+    one process without the profile shows up in every other process's list too.  None when
+    the process is gone.
+    """
+    sizes = {}
+    try:
+        with open(f'/proc/{pid}/maps', encoding='utf-8') as maps:
+            for line in maps:
+                fields = line.split()
+                if len(fields) >= 6 and re.fullmatch(r'/dev/shm/fastrtps_[0-9a-f]+',
+                                                     fields[5]):
+                    low, high = (int(x, 16) for x in fields[0].split('-'))
+                    sizes[fields[5]] = sizes.get(fields[5], 0) + high - low
+    except OSError:
+        return None
+    return tuple(sorted({round(size / 2 ** 20, 2) for size in sizes.values()}))
+
+
+def _segment_note(segments, what):
+    """Say which Fast DDS segment sizes each process mapped (*segments*: name -> sizes)."""
+    groups = {}
+    for name, sizes in segments.items():
+        groups.setdefault(sizes, []).append(name)
+    parts = [(f"{' and '.join(f'{s:g}' for s in sizes)} MB" if sizes else 'none found')
+             + ' in ' + ', '.join(names) for sizes, names in groups.items()]
+    return (f'{what}: Fast DDS shared-memory segments mapped (from `/proc/<pid>/maps`): '
+            + '; '.join(parts))
+
+
+def _run(args, notes, profile=False):
+    """
+    Run every phase; return (latency rows, sustained rows), adding per-planner log notes.
+
+    With *profile* (the child that runs with the large-message profile), only the bunny
+    mesh and the clouds, labelled as such, in namespaces of their own.
+    """
     count, seconds = (10, 5.0) if args.quick else (args.count, args.seconds)
     shapes = _shapes(notes)
+    prefix = 'profile_' if profile else ''
+    if profile:
+        shapes = [s for s in shapes if s.kind != 'polygon']
+        for shape in shapes:
+            shape.label += PROFILE_LABEL
+    streams = ([('stream_polygon', s, 100.0) for s in shapes if s.kind == 'polygon']
+               + [('stream_cloud' if s.filtered else 'stream_cloud_nofilter', s, 30.0)
+                  for s in shapes if s.kind == 'cloud'])
     with tempfile.TemporaryDirectory(prefix='bench_node_') as logdir:
         bench = Bench(logdir)
-        latency, sustained, logs = [], [], []
+        latency, sustained, logs, segments = [], [], [], {}
         depth = {'output_queue_depth': STREAM_DEPTH}
         try:
             bench.wait_connected(bench.echo_probe, tuple(KINDS), bench.echo, 'echo process')
@@ -526,21 +626,20 @@ def _run(args, notes):
                       (False, [s for s in shapes if not s.config.cloud_outlier_filter]))
             for filter_on, group in groups:
                 params = dict(depth, cloud_outlier_filter=str(filter_on).lower())
-                tag = 'latency' if filter_on else 'latency_nofilter'
+                tag = prefix + ('latency' if filter_on else 'latency_nofilter')
                 node, probe = bench.planner(tag, params, tuple(s.kind for s in group))
                 for shape in group:
                     print(f'latency: {shape.label} ...', flush=True)
                     latency.append((shape, _latency(probe, bench.echo_probe, shape, count)))
+                segments[f'node {tag}'] = _segments(node.proc.pid)
                 logs.append((tag, node, bench.retire(node, probe)))
-            polygon = next(s for s in shapes if s.kind == 'polygon')
-            clouds = [s for s in shapes if s.kind == 'cloud']
-            for shape, cls in ((polygon, PolygonStamped), (clouds[0], PointCloud2)):
+            for _, shape, _ in streams:
+                cls = KINDS[shape.kind][1]
                 check = deserialize_message(_stamped(shape.data, STREAM_SEC), cls)
                 if (check.header.stamp.sec, check.header.frame_id) != (STREAM_SEC, 'bench'):
                     raise RuntimeError(f'stamp patch broke the {shape.kind} bytes')
-            for tag, shape, rate in (('stream_polygon', polygon, 100.0),
-                                     ('stream_cloud', clouds[0], 30.0),
-                                     ('stream_cloud_nofilter', clouds[1], 30.0)):
+            for tag, shape, rate in streams:
+                tag = prefix + tag
                 params = dict(depth, cloud_outlier_filter=str(
                     shape.config.cloud_outlier_filter).lower())
                 print(f'sustained: {shape.label} at {rate:g} Hz for {seconds:g} s ...',
@@ -549,7 +648,10 @@ def _run(args, notes):
                 row = _sustained(probe, shape, rate, seconds)
                 row.update(shape=shape, params=params)
                 sustained.append(row)
+                segments[f'node {tag}'] = _segments(node.proc.pid)
                 logs.append((tag, node, bench.retire(node, probe)))
+            segments['the echo process'] = _segments(bench.echo.pid)
+            segments['this process'] = _segments(os.getpid())
         finally:
             bench.close()
         for tag, node, status in logs:
@@ -562,7 +664,85 @@ def _run(args, notes):
                              f'first: {shown}')
             else:
                 notes.append(f'node {tag}: no warnings or errors in its log, exit {status}')
+    notes.append(_segment_note(segments, 'large-message profile run' if profile
+                               else 'main run'))
     return latency, sustained
+
+
+#: A row's shape as the profile child reports it (label and kind are all the tables use).
+Label = namedtuple('Label', 'label kind')
+
+
+def _shown(path):
+    """Return *path* relative to the repository when it is inside it."""
+    try:
+        return str(Path(path).relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
+def _profile_segment_mb():
+    """Return the profile's shared-memory segment size in MB (None if it names none)."""
+    for element in ElementTree.parse(PROFILE).iter():
+        if element.tag.rsplit('}', 1)[-1] == 'segment_size':
+            return int(element.text) / 2 ** 20
+    return None
+
+
+def _run_profile(args, notes):
+    """
+    Measure the large-message rows in a child process that loads the profile.
+
+    The variable must be set before rclpy starts in a process, so the child (this script
+    with ``--profile-run``) gets it in its environment and passes it on to its echo
+    process and its nodes.  Return its (latency rows, sustained rows).
+    """
+    if not PROFILE.is_file():
+        notes.append(f'large-message profile rows skipped: {_shown(PROFILE)} not found')
+        return [], []
+    env = os.environ.copy()
+    env[PROFILE_ENV] = str(PROFILE)
+    # A domain of its own, so that nothing left of this process's participants (without
+    # the profile) can be discovered by the child's and show up in their segment lists.
+    env['ROS_DOMAIN_ID'] = str(int(os.environ['ROS_DOMAIN_ID']) + PROFILE_DOMAIN_OFFSET)
+    with tempfile.TemporaryDirectory(prefix='bench_node_profile_') as tmp:
+        out = Path(tmp) / 'rows.json'
+        command = [sys.executable, os.path.abspath(__file__), f'--profile-run={out}',
+                   '--count', str(args.count), '--seconds', str(args.seconds)]
+        if args.quick:
+            command.append('--quick')
+        print(f'large-message profile: a child process with {PROFILE_ENV}='
+              f'{_shown(PROFILE)} ...', flush=True)
+        status = subprocess.run(command, env=env).returncode
+        if status != 0 or not out.is_file():
+            notes.append(f'the large-message profile run exited with status {status}: '
+                         'its rows are missing')
+            return [], []
+        data = json.loads(out.read_text(encoding='utf-8'))
+    notes.extend(n for n in data['notes'] if n not in notes)
+    latency = [(Label(r['label'], r['kind']), r['cols']) for r in data['latency']]
+    sustained = [dict(r, shape=Label(**r['shape'])) for r in data['sustained']]
+    return latency, sustained
+
+
+def _write_profile_rows(path, latency, sustained, notes):
+    """Write the profile child's rows and notes to *path* as JSON, for its parent."""
+    rows = {'latency': [{'label': s.label, 'kind': s.kind, 'cols': cols}
+                        for s, cols in latency],
+            'sustained': [dict(r, shape={'label': r['shape'].label, 'kind': r['shape'].kind})
+                          for r in sustained],
+            'notes': notes}
+    Path(path).write_text(json.dumps(rows), encoding='utf-8')
+
+
+def _merged(rows, extra, label):
+    """Return *rows* with each of *extra* placed after the row it repeats with the profile."""
+    out = list(rows)
+    for item in extra:
+        base = label(item).removesuffix(PROFILE_LABEL)
+        at = [i for i, row in enumerate(out) if label(row).removesuffix(PROFILE_LABEL) == base]
+        out.insert(at[-1] + 1 if at else len(out), item)
+    return out
 
 
 def _fmt(stat):
@@ -576,12 +756,14 @@ def _verdict(ok):
 def _latency_lines(latency):
     lines = [
         '| shape | msgs | end-to-end | core plan | parse+plan (`plan_from_bytes`) | '
-        'echo RTT (transport floor) | e2e - echo - parse+plan | target | measured | result |',
-        '|---|---|---|---|---|---|---|---|---|---|',
+        'echo RTT (same bytes back) | one-way + ack (transport floor) | '
+        'node overhead (e2e - floor - parse+plan) | target | measured | result |',
+        '|---|---|---|---|---|---|---|---|---|---|---|',
     ]
     for shape, cols in latency:
         e2e, core, pfb, echo = cols['e2e'], cols['core'], cols['bytes'], cols['echo']
-        rest = e2e['median'] - echo['median'] - pfb['median']
+        floor = cols['oneway']
+        rest = e2e['median'] - floor['median'] - pfb['median']
         if shape.kind == 'polygon':
             target = f'<= core + {POLYGON_SLACK_MS} ms'
             measured = f"core + {e2e['median'] - core['median']:.2f} ms"
@@ -593,7 +775,8 @@ def _latency_lines(latency):
             if shape.kind == 'cloud':
                 target += ' (assumed)'
         lines.append(f'| {shape.label} | {e2e["n"]} | {_fmt(e2e)} | {_fmt(core)} | '
-                     f'{_fmt(pfb)} | {_fmt(echo)} | {rest:.2f} | {target} | {measured} | '
+                     f'{_fmt(pfb)} | {_fmt(echo)} | {_fmt(floor)} | {rest:.2f} | {target} | '
+                     f'{measured} | '
                      f'{_verdict(ok)} |')
     lines += [
         '',
@@ -603,16 +786,19 @@ def _latency_lines(latency):
         'serializing that PoseArray and PoseStamped (what `publish` converts before '
         '`grasp_contacts` leaves); markers = building and serializing the MarkerArray, '
         'which the node publishes after the poses; markers arrive = shape published -> '
-        '`grasp_markers` received.',
+        '`grasp_markers` received; of which filter = `remove_outliers` alone, timed '
+        'separately in the same loop (the rest of core plan is `plan_grasp` of the '
+        'filtered cloud).',
         '',
-        '| shape | parse | core plan | convert | outputs to CDR | markers | '
-        'markers arrive (e2e) |',
-        '|---|---|---|---|---|---|---|',
+        '| shape | parse | core plan | of which filter | convert | outputs to CDR | '
+        'markers | markers arrive (e2e) |',
+        '|---|---|---|---|---|---|---|---|',
     ]
     for shape, cols in latency:
         convert = cols['bytes']['median'] - cols['parse']['median'] - cols['core']['median']
+        filter_ms = f"{cols['filter']['median']:.2f}" if 'filter' in cols else '-'
         lines.append(f"| {shape.label} | {cols['parse']['median']:.2f} | "
-                     f"{cols['core']['median']:.2f} | {convert:.2f} | "
+                     f"{cols['core']['median']:.2f} | {filter_ms} | {convert:.2f} | "
                      f"{cols['outputs']['median']:.2f} | {cols['marker_build']['median']:.2f} "
                      f"| {_fmt(cols['markers'])} |")
     return lines
@@ -641,7 +827,26 @@ def _sustained_lines(sustained):
     return lines
 
 
-def _write(args, latency, sustained, notes, load):
+def _profile_text():
+    segment = _profile_segment_mb()
+    size = f'a {segment:g} MB shared-memory segment' if segment else 'its transports'
+    return [
+        f'Rows marked *large-message profile* ran in a child process of this script with '
+        f"`{PROFILE_ENV}={_shown(PROFILE)}` ({size}, instead of Fast DDS's default 0.5 MB) "
+        'in its environment, and so in its echo process and its nodes: every participant '
+        'of those rows loaded the profile.  Their core plan and in-process columns were '
+        'timed in that child, interleaved as above; their target is the same.  The notes '
+        'list the segment sizes each process mapped: with '
+        '`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`, rmw_fastrtps_cpp adds a shared-memory '
+        "transport of its own, with the default segment, to the profile's transports, so "
+        "those processes map a 0.5 MB segment beside the profile's; the large one in every "
+        'process shows that each loaded the profile.',
+        '',
+    ]
+
+
+def _write(args, latency, sustained, notes, load, profiled):
+    defaults = PlannerConfig()
     versions = []
     for dist in ('ros-jazzy-rclpy', 'numpy', 'scipy'):
         try:
@@ -653,17 +858,23 @@ def _write(args, latency, sustained, notes, load):
         python = python.relative_to(ROOT)
     except ValueError:
         python = Path(python.name)
+    tuning = sorted(f'{k}={v}' for k, v in os.environ.items()
+                    if k.startswith(('FASTRTPS_', 'FASTDDS_', 'RMW_')))
+    transport = ('configured by ' + ', '.join(tuning) if tuning
+                 else 'its defaults: no FASTRTPS_, FASTDDS_ or RMW_ variable set')
+    if profiled:
+        transport += ', except in the rows marked *large-message profile*'
     command = shlex.join([str(python), 'benchmarks/bench_node.py'] + (args.argv or []))
     lines = [
         '# grasp_planner node benchmark',
         '',
         f'Written by `benchmarks/bench_node.py`.  Run {datetime.date.today().isoformat()}, '
         f'git `{git_describe(ROOT)}`, command `{command}`.',
-        f'Machine: {os.cpu_count()} cores shared with other jobs (load average '
+        f'Machine: {os.cpu_count()} cores (load average '
         f'{load[0]:.2f} at the start, {load[1]:.2f} at the end), {platform.system()} '
         f'{platform.machine()}, Python {platform.python_version()}, {", ".join(versions)}, '
-        'Fast DDS, localhost discovery, a private ROS_DOMAIN_ID.  Times in milliseconds: '
-        'medians over the messages, p90 in brackets.',
+        f'Fast DDS ({transport}), localhost discovery, a private ROS_DOMAIN_ID.  Times in '
+        'milliseconds: medians over the messages, p90 in brackets.',
         '',
         'Every message is serialized once before timing and published as `bytes`, so '
         "the publisher's own conversion is not counted.  End-to-end = shape bytes "
@@ -671,12 +882,20 @@ def _write(args, latency, sustained, notes, load):
         'this process from the node process; one message at a time, the next sent once the '
         "node's `grasp_markers` for the previous one has arrived too.  Core plan = "
         '`plan_grasp` on the float64 array the node plans (for the cloud with the filter '
-        "on, `remove_outliers` + `plan_grasp`, with the node's neighbours and ratio); "
+        "on, `remove_outliers` + `plan_grasp`, with the node's defaults from "
+        f'`PlannerConfig()`: {defaults.cloud_outlier_neighbours} neighbours, std_ratio '
+        f'{defaults.cloud_outlier_std_ratio:g}); '
         "parse+plan = the node's `plan_from_bytes` run in this process; echo RTT = the "
-        'same bytes through a `raw=True` echo process and back (the transport floor of the '
-        'two hops end-to-end makes).  All four are timed interleaved, message by message, so '
-        'machine load hits them alike.',
+        'same bytes through a `raw=True` echo process (rclpy, one executor thread) and back; '
+        'one-way + ack = the same bytes to that process, which answers each with an empty '
+        'PoseArray: the transport a planner round trip cannot beat (shape one way, a small '
+        'message back, a Python executor callback at the far end).  All are timed '
+        'interleaved, message by message, so machine load hits them alike.  The node is '
+        f'the installed `grasp_planner`, whose `main()` sets a {SWITCH_INTERVAL_S * 1e3:g} ms '
+        "GIL switch interval; this process and the echo process keep Python's "
+        f'{sys.getswitchinterval() * 1e3:g} ms.',
         '',
+    ] + (_profile_text() if profiled else []) + [
         '## Latency',
         '',
     ] + _latency_lines(latency) + [
@@ -696,11 +915,16 @@ def _write(args, latency, sustained, notes, load):
         '',
         f'Node parameters: every node ran with `output_queue_depth:={STREAM_DEPTH}` (and '
         f'this process subscribes with keep-last {STREAM_DEPTH}, reliable, transient local): '
-        'with the default depth 1 a reliable writer overwrites a PoseArray this process has '
+        f'with the default depth {defaults.output_queue_depth} a reliable writer overwrites '
+        'a PoseArray this process has '
         "not acknowledged yet, so a moment of slowness here would count as the node's "
-        'loss.  `input_queue_depth` was left at its default 10 (100 ms of a 100 Hz stream, '
-        '333 ms of a 30 Hz one): raising it would only hide a planner that cannot keep up '
-        'behind a growing backlog, which the drops count shows instead.',
+        f'loss.  `input_queue_depth` was left at its default {defaults.input_queue_depth} '
+        f'({defaults.input_queue_depth * 10:g} ms of a 100 Hz stream, '
+        f'{defaults.input_queue_depth * 1e3 / 30:.0f} ms of a 30 Hz one): raising it would '
+        'only hide a planner that cannot keep up behind a growing backlog, which the drops '
+        'count shows instead.  The outlier filter, when on, ran with its defaults '
+        f'(`cloud_outlier_neighbours` {defaults.cloud_outlier_neighbours}, '
+        f'`cloud_outlier_std_ratio` {defaults.cloud_outlier_std_ratio:g}).',
     ]
     if notes:
         lines += [''] + [f'Note: {n}' for n in notes]
@@ -722,7 +946,10 @@ def main(argv=None):
                         help='timed messages per latency series (default 30)')
     parser.add_argument('--seconds', type=float, default=30.0,
                         help='length of each sustained stream (default 30 s)')
+    parser.add_argument('--no-profile', action='store_true',
+                        help='skip the rows measured with the large-message Fast DDS profile')
     parser.add_argument('--out', default=None, help=f'Markdown output (default {DOC})')
+    parser.add_argument('--profile-run', default=None, help=argparse.SUPPRESS)
     raw_argv = sys.argv[1:] if argv is None else list(argv)
     args, _ = parser.parse_known_args(raw_argv)
     if args.echo:
@@ -731,9 +958,21 @@ def main(argv=None):
     if args.count < 10:
         parser.error('--count must be at least 10')
     notes = []
+    if args.profile_run is not None:
+        if PROFILE_ENV not in os.environ:
+            parser.error(f'--profile-run needs {PROFILE_ENV} set')
+        latency, sustained = _run(args, notes, profile=True)
+        _write_profile_rows(args.profile_run, latency, sustained, notes)
+        return 0
     load_start = os.getloadavg()[0]
     latency, sustained = _run(args, notes)
-    _write(args, latency, sustained, notes, (load_start, os.getloadavg()[0]))
+    profiled = not args.no_profile
+    if profiled:
+        more_latency, more_sustained = _run_profile(args, notes)
+        latency = _merged(latency, more_latency, lambda row: row[0].label)
+        sustained = _merged(sustained, more_sustained, lambda row: row['shape'].label)
+        profiled = bool(more_latency or more_sustained)
+    _write(args, latency, sustained, notes, (load_start, os.getloadavg()[0]), profiled)
     return 0
 
 

@@ -384,9 +384,9 @@ def _conclusions(summary, best, med, rows):
     default = (outliers.DEFAULT_NEIGHBOURS, outliers.DEFAULT_STD_RATIO)
     s, d = summary[best], summary[default]
     raw = _median([abs(_size_error(r['raw'], r['clean'])) for r in rows])
-    agree = ('The defaults of `grasp_planner_ros.core.clouds` are this setting'
+    agree = ('The defaults of `grasp_planner_ros.core.outliers` are this setting'
              if default == best else
-             f'**The defaults of `grasp_planner_ros.core.clouds` ({default[0]}, '
+             f'**The defaults of `grasp_planner_ros.core.outliers` ({default[0]}, '
              f"{default[1]:g}) differ from this run's recommendation**")
     low = min(summary, key=lambda k: summary[k]['all'])
     fair = [k for k in summary if summary[k]['clean_removed'] <= GENUINE_CAP]
@@ -427,8 +427,8 @@ def _conclusions(summary, best, med, rows):
         'camera does not see the far side; no filter undoes that.',
         f'- Cost at the defaults: the filter takes a median {med[14]:.1f} ms per scan, against '
         f'{med[15]:.1f} ms for the plan of the filtered scan and {med[16]:.1f} ms for the '
-        'plan of the unfiltered one (single-threaded `cKDTree`; the plan may use two '
-        'threads).',
+        "plan of the unfiltered one (the filter's compiled grid search and the plan may "
+        'each use two threads).',
     ]
 
 

@@ -40,6 +40,7 @@ from rclpy.qos import qos_profile_sensor_data, QoSPolicyKind, QoSProfile
 from rclpy.serialization import serialize_message
 # ros_helpers sets ROS_DOMAIN_ID and localhost-only discovery on import.
 from ros_helpers import header, Ros, SpunPlanner, TIMEOUT
+from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import PointCloud2, PointField
 from shape_msgs.msg import Mesh
 from std_srvs.srv import Trigger
@@ -185,33 +186,44 @@ def _hand_frame(probe, stamped):
     return frame_from_pose(found()[-1].pose)
 
 
+#: The rhombus in a tilted plane, rounded to float32 so all three messages hold it exactly.
+TILT = Rotation.from_euler('xyz', [0.5, -0.3, 0.2]).as_matrix()
+TILTED_RHOMBUS = (RHOMBUS @ TILT.T + [0.1, 0.2, 0.3]).astype(np.float32).astype(np.float64)
+
+
 @pytest.mark.parametrize('fingers', [2, 3])
-def test_flat_shape_gets_one_hand_pose_from_every_input_type(start, fingers):
+@pytest.mark.parametrize('tilted', [False, True])
+def test_flat_shape_gets_one_hand_pose_from_every_input_type(start, fingers, tilted):
     # Each pose is waited for by its stamp: grasp_pose is latched with depth 1, so a
     # subscriber matched late sees only the latest.
+    shape = TILTED_RHOMBUS if tilted else RHOMBUS
+    atol = 1e-6 if tilted else 1e-9         # fitted planes agree to rounding, not exactly
     node, probe = start(fingers=fingers, mesh_frame_id='table', cloud_outlier_filter=False)
-    probe.polygon_pub.publish(polygon_from_points(RHOMBUS, header('table', 121)))
+    probe.polygon_pub.publish(polygon_from_points(shape, header('table', 121)))
     frames = [_hand_frame(probe, lambda sec: sec == 121)]
-    probe.cloud_pub.publish(cloud_from_points(RHOMBUS, header('table', 122)))
+    probe.cloud_pub.publish(cloud_from_points(shape, header('table', 122)))
     frames.append(_hand_frame(probe, lambda sec: sec == 122))
-    probe.mesh_pub.publish(mesh_from_arrays(RHOMBUS, RHOMBUS_TRIANGLES))
+    probe.mesh_pub.publish(mesh_from_arrays(shape, RHOMBUS_TRIANGLES))
     frames.append(_hand_frame(probe, lambda sec: sec not in (121, 122)))
     for position, rotation in frames[1:]:
-        np.testing.assert_allclose(position, frames[0][0], atol=1e-9)
-        np.testing.assert_allclose(rotation, frames[0][1], atol=1e-9)
+        np.testing.assert_allclose(position, frames[0][0], atol=atol)
+        np.testing.assert_allclose(rotation, frames[0][1], atol=atol)
     assert probe.wait_for(lambda: any(m.header.stamp.sec not in (121, 122)
                                       for m in probe.poses))
     for msg in probe.poses:
-        _assert_same_contacts(msg, grasp_from_poses(probe.poses[0])[0], atol=1e-9)
-    # The convention, from the contacts alone: +z the plane normal, +x toward finger 1.
+        _assert_same_contacts(msg, grasp_from_poses(probe.poses[0])[0], atol=atol)
+    # The convention, from the contacts alone: +z the plane normal (toward +z), +x toward
+    # finger 1, and for two fingers the origin at the midpoint of the long diagonal.
     origin, rotation = frames[0]
     contacts = grasp_from_poses(probe.poses[0])[0]
-    np.testing.assert_allclose(rotation[:, 2], [0.0, 0.0, 1.0], atol=1e-12)
+    normal = TILT[:, 2] * np.sign(TILT[2, 2]) if tilted else [0.0, 0.0, 1.0]
+    np.testing.assert_allclose(rotation[:, 2], normal, atol=1e-6)
     toward = (contacts[0] - origin) / np.linalg.norm(contacts[0] - origin)
     np.testing.assert_allclose(rotation[:, 0], toward, atol=1e-9)
     if fingers == 2:
         np.testing.assert_allclose(origin, contacts.mean(axis=0), atol=1e-12)
-        assert abs(rotation[0, 0]) == pytest.approx(1.0)    # the long diagonal, along x
+        diagonal = (shape[0] - shape[2]) / np.linalg.norm(shape[0] - shape[2])
+        assert abs(rotation[:, 0] @ diagonal) == pytest.approx(1.0)
 
 
 def _flaky(failures):

@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 
 
 def kdtree_scores(points, k):
-    """The oracle: scipy's k-d tree, k + 1 nearest with the point itself dropped."""
+    """Return the oracle's scores: scipy's k-d tree, k + 1 nearest, the point itself dropped."""
     return cKDTree(points).query(points, k=k + 1)[0][:, 1:].mean(axis=1)
 
 
