@@ -68,9 +68,7 @@ def neighbour_scores(points, k):
     if not extent.max() > 0.0:
         return np.zeros(pts.shape[0])            # all points coincide
     cell = _cell_side(pts, lo, extent, k)
-    dims = np.maximum(np.ceil(extent / cell).astype(np.int64), 1)
-    cells = np.minimum(((pts - lo) / cell).astype(np.int64), dims - 1)
-    keys = (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
+    dims, cells, keys = _bin(pts, lo, extent, cell)
     order = np.argsort(keys, kind='stable')
     start = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
     np.cumsum(np.bincount(keys, minlength=start.size - 1), out=start[1:])
@@ -86,6 +84,13 @@ def neighbour_scores(points, k):
     return out
 
 
+def _bin(pts, lo, extent, cell):
+    """Return the grid's (3,) dims, each point's (n, 3) cell and its (n,) linear cell key."""
+    dims = np.maximum(np.ceil(extent / cell).astype(np.int64), 1)
+    cells = np.minimum(((pts - lo) / cell).astype(np.int64), dims - 1)
+    return dims, cells, (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
+
+
 def _cell_side(pts, lo, extent, k):
     """
     Return a grid cell side at which a cell holds about k points (only the speed depends on it).
@@ -97,9 +102,7 @@ def _cell_side(pts, lo, extent, k):
     n = pts.shape[0]
     side = float(extent.max())
     cell = side / max(1.0, (n / k) ** (1.0 / 3.0))
-    dims = np.maximum(np.ceil(extent / cell).astype(np.int64), 1)
-    cells = np.minimum(((pts - lo) / cell).astype(np.int64), dims - 1)
-    keys = (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
+    dims, _, keys = _bin(pts, lo, extent, cell)
     occupied = np.count_nonzero(np.bincount(keys, minlength=int(np.prod(dims))))
     cell *= (k / (n / occupied)) ** 0.5
     cells = np.prod(np.maximum(np.ceil(extent / cell), 1.0))
