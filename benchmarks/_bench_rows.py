@@ -34,6 +34,7 @@ from pathlib import Path
 import pickle
 import platform
 import resource
+import statistics
 import struct
 import subprocess
 import sys
@@ -76,6 +77,17 @@ def from_wire(wire):
     """Return the (n, 3) float64 array of a :func:`to_wire` pair (a private writable copy)."""
     rows, data = wire
     return np.frombuffer(data, dtype=np.float64).reshape(rows, 3).copy()
+
+
+def interleaved_ms(fns, repeats):
+    """Return the median ms of each function, timed in alternation (same machine load)."""
+    times = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, out in zip(fns, times):
+            t = time.perf_counter()
+            fn()
+            out.append(1e3 * (time.perf_counter() - t))
+    return [statistics.median(t) for t in times]
 
 
 def machine_text():

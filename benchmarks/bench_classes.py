@@ -27,11 +27,10 @@ import datetime
 import importlib.util
 import os
 from pathlib import Path
-import statistics
 import subprocess
 import time
 
-from _bench_rows import load_text, machine_text
+from _bench_rows import interleaved_ms, load_text, machine_text
 import grasp_planner_ros
 from grasp_planner_ros import plan_grasp
 import numpy as np
@@ -58,17 +57,6 @@ TARGET = 3.0                # plan at most this many times the hull
 ROW_BUDGET_S = 4.0          # timed seconds per row, about, before the repeats are capped
 MAX_REPEATS = 21
 MIN_REPEATS = 3
-
-
-def _interleaved_ms(fns, repeats):
-    """Return the median ms of each function, timed in alternation (same machine load)."""
-    times = [[] for _ in fns]
-    for _ in range(repeats):
-        for fn, out in zip(fns, times):
-            t = time.perf_counter()
-            fn()
-            out.append(1e3 * (time.perf_counter() - t))
-    return [statistics.median(t) for t in times]
 
 
 def _plan(pts):
@@ -102,7 +90,7 @@ def _row(name, size, pts, max_repeats):
     ConvexHull(pts)
     once = time.perf_counter() - t + solve_s
     repeats = max(MIN_REPEATS, min(max_repeats, int(ROW_BUDGET_S / max(once, 1e-6))))
-    hull_ms, solve_ms, plan_ms, plan1_ms = _interleaved_ms(
+    hull_ms, solve_ms, plan_ms, plan1_ms = interleaved_ms(
         (lambda: ConvexHull(pts),
          lambda: spatial.max_circumscribing_prism(hv, distinct=True, spare_bytes=pts.nbytes),
          lambda: _plan(pts), lambda: _one_thread_plan(pts)), repeats)

@@ -21,11 +21,11 @@ Run ``.venv/bin/python benchmarks/bench_spatial.py``; prints a Markdown table an
 
 import os
 from pathlib import Path
-import statistics
 import sys
 import time
 import tracemalloc
 
+from _bench_rows import interleaved_ms
 import numpy as np
 from scipy.spatial import ConvexHull
 import trimesh
@@ -43,17 +43,6 @@ except ImportError:                       # planner not there yet: hull + solver
 MESH_DIR = ROOT.parent / 'shared' / 'meshes'
 ENUM_CAP_S = 20.0           # run the enumeration in full only below this estimate
 SIZES = (1000, 10000, 100000, 1000000)
-
-
-def _interleaved_ms(fns, repeats):
-    """Return the median ms of each function, timed in alternation (same machine load)."""
-    times = [[] for _ in fns]
-    for _ in range(repeats):
-        for fn, out in zip(fns, times):
-            t = time.perf_counter()
-            fn()
-            out.append(1e3 * (time.perf_counter() - t))
-    return [statistics.median(t) for t in times]
 
 
 def _plan(pts):
@@ -102,7 +91,7 @@ def _row(name, pts, repeats):
     threads = 1 if sol.search == 'enumeration' else spatial.search_threads(
         spatial.default_threads(), len(hv), pts.nbytes)[sol.search]
     _one_thread_plan(pts)
-    hull_ms, solve_ms, plan_ms, plan1_ms = _interleaved_ms(
+    hull_ms, solve_ms, plan_ms, plan1_ms = interleaved_ms(
         (lambda: ConvexHull(pts),
          lambda: spatial.max_circumscribing_prism(hv, distinct=True, spare_bytes=pts.nbytes),
          lambda: _plan(pts), lambda: _one_thread_plan(pts)), repeats)
