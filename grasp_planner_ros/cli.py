@@ -30,8 +30,8 @@ import signal
 import sys
 
 from .core.errors import GraspPlanningError
-from .core.shapes import BUILTINS_2D, BUILTINS_3D
-from .core.validation import FINGER_COUNTS, NORMS
+from .core.shapes import builtin_help
+from .core.validation import CRITERIA, FINGER_COUNTS, NORMS
 
 __all__ = ['main', 'build_parser', 'format_text', 'ROS_COMMANDS']
 
@@ -48,11 +48,6 @@ ROS_COMMANDS = {
 #: Exit status for bad input or usage, and for an interrupted run.
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-
-
-def _builtin_help():
-    names = ', '.join(sorted(BUILTINS_2D)) + '; 3-D: ' + ', '.join(sorted(BUILTINS_3D))
-    return names
 
 
 def build_parser():
@@ -73,8 +68,10 @@ def build_parser():
         'input', metavar='INPUT',
         help='a CSV or whitespace text file of "x y" (or "x y z") rows, one header row '
              'allowed; a JSON file holding a list of [x, y] or {"points": [...]}; a .npy '
-             'array; a mesh file trimesh loads (STL, OBJ, PLY, OFF, GLB); or builtin:NAME '
-             f'with NAME one of 2-D: {_builtin_help()}')
+             'array; a mesh file trimesh loads (STL, OBJ, PLY, OFF, GLB); a solid primitive '
+             'file (.yaml/.yml, or .json with a "type" key); or builtin:NAME[:key=value,...] '
+             f'with NAME one of 2-D: {builtin_help()} (bracketed keys are optional, e.g. '
+             'builtin:ellipse:a=3,b=1,n=1024)')
     add_planning_options(plan)
     plan.add_argument('--format', choices=('text', 'json'), default='text',
                       help='output format: a short human summary (default) or one JSON '
@@ -93,7 +90,7 @@ def build_parser():
 
 def add_planning_options(parser):
     """
-    Add --fingers, --friction and --norm to *parser*, with :func:`plan_grasp`'s defaults.
+    Add --fingers, --friction, --norm and --criterion, with :func:`plan_grasp`'s defaults.
 
     ``plan`` validates them with the core's own checks (through ``plan_grasp``); the bag
     tool's options come from the node's parameter schema instead.
@@ -104,12 +101,21 @@ def add_planning_options(parser):
     parser.add_argument('--friction', type=float, default=0.5, metavar='MU',
                         help='Coulomb friction coefficient mu >= 0; default 0.5')
     parser.add_argument('--norm', choices=NORMS, default='l1',
-                        help='finger-force norm for Q1 and Q2: l1 (sum of normal forces, '
-                             'default) or linf (largest normal force)')
+                        help='finger-force norm for Q1, Q2 and q_inplane: l1 (sum of '
+                             'normal forces, default) or linf (largest normal force)')
+    parser.add_argument('--criterion', choices=CRITERIA, default='circumscribed',
+                        help='circumscribed (default: maximum chord, circumscribing '
+                             'triangle or prism) or inscribed (three fingers: largest '
+                             'inscribed equilateral triangle or prism, best against '
+                             'moments within the grip plane)')
 
 
 def _fmt_vec(vec):
     return '(' + ', '.join(f'{x:.6g}' for x in vec) + ')'
+
+
+def _fmt_opt(value, spec):
+    return 'undefined' if value is None else format(value, spec)
 
 
 def format_text(result):
@@ -122,8 +128,10 @@ def format_text(result):
     if result.fingers == 2:
         lines.append(f'  chord length {result.chord_length:.6g}')
     else:
-        lines.append(f'  outer side s_o {result.outer_side:.6g}, '
-                     f'inner side s_i {result.inner_side:.3g}')
+        if result.inscribed_side is not None:
+            lines.append(f'  inscribed equilateral triangle, side {result.inscribed_side:.6g}')
+        lines.append(f'  outer side s_o {_fmt_opt(result.outer_side, ".6g")}, '
+                     f'inner side s_i {_fmt_opt(result.inner_side, ".3g")}')
     if result.prism_axis is not None:
         lines.append(f'  grip-plane normal {_fmt_vec(result.prism_axis)}')
     position, orientation = result.grasp_pose
@@ -131,7 +139,8 @@ def format_text(result):
                  f'{_fmt_vec(orientation)}')
     lines.append(f'  certified optimum: {"yes" if result.certified else "no"} '
                  f'(upper bound {result.upper_bound:.6g})')
-    lines.append(f'  Q1 {result.q1:.6g}, Q2 {result.q2:.6g} '
+    inplane = '' if result.q_inplane is None else f', q_inplane {result.q_inplane:.6g}'
+    lines.append(f'  Q1 {result.q1:.6g}, Q2 {result.q2:.6g}{inplane} '
                  f'(mu {result.friction:g}, {result.norm} norm), '
                  f'force closure: {"yes" if result.force_closure else "no"}')
     lines.append(f'  {result.note}')
@@ -142,7 +151,8 @@ def _cmd_plan(args):
     from .core.planner import plan_grasp
     from .core.shapes import load_shape
     shape = load_shape(args.input)
-    result = plan_grasp(shape, fingers=args.fingers, friction=args.friction, norm=args.norm)
+    result = plan_grasp(shape, fingers=args.fingers, friction=args.friction, norm=args.norm,
+                        criterion=args.criterion)
     if args.plot:
         from .core.plotting import plot_grasp   # matplotlib only when a picture is wanted
         plot_grasp(shape, result, args.plot)

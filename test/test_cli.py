@@ -27,7 +27,8 @@ import pytest
 PLANAR_KEYS = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals',
                'grip_center', 'category', 'q1', 'q2', 'force_closure', 'hull_vertices',
                'elapsed_ms',
-               'opening', 'grasp_pose', 'upper_bound', 'certified', 'q1_category_guaranteed'}
+               'opening', 'grasp_pose', 'upper_bound', 'certified', 'q1_category_guaranteed',
+               'criterion', 'q_inplane', 'min_altitude'}
 #: Longest run of one CLI subprocess (s).  Generous, so the tests do not depend on a fast
 #: machine: each run pays the Python, numpy, scipy and trimesh imports, on a machine that
 #: may be 2-3x slower and shared.
@@ -197,3 +198,42 @@ def test_ros_command_without_ros_is_a_one_line_error():
     assert len(lines) == 1 and 'Traceback' not in out.stderr, out.stderr
     assert lines[0].startswith('grasp-planner: error: bag needs the ROS side')
     assert '[bag] extras' in lines[0]
+
+
+def test_inscribed_criterion_json():
+    data = plan_json('builtin:triangle', '--criterion', 'inscribed', '--norm', 'linf')
+    assert set(data) == PLANAR_KEYS | {'outer_side', 'inner_side', 'inscribed_side'}
+    assert data['criterion'] == 'inscribed'
+    # The largest equilateral triangle inscribed in an equilateral triangle is itself.
+    assert data['inscribed_side'] == pytest.approx(1.0, rel=1e-12)
+    assert data['opening'] == data['inscribed_side'] and data['certified'] is True
+    assert data['min_altitude'] == pytest.approx(math.sqrt(3.0) / 2.0, rel=1e-12)
+    assert data['q_inplane'] == pytest.approx(0.5 * math.sqrt(3.0) / 2.0, rel=1e-12)
+    text = run_cli('plan', 'builtin:triangle', '--criterion', 'inscribed')
+    assert text.returncode == 0 and 'inscribed equilateral triangle, side 1' in text.stdout
+    assert 'q_inplane' in text.stdout
+
+
+def test_primitive_files_are_planned(tmp_path):
+    box = tmp_path / 'box.yaml'
+    box.write_text('type: box\ndimensions: [0.3, 0.2, 0.1]\n')
+    data = plan_json(str(box))
+    assert data['dimension'] == 3 and data['certified'] is True
+    sphere = tmp_path / 'sphere.json'
+    sphere.write_text(json.dumps({'type': 'sphere', 'dimensions': [0.5]}))
+    data = plan_json(str(sphere))
+    assert data['outer_side'] == pytest.approx(2.0 * math.sqrt(3.0) * 0.5, rel=1e-12)
+
+
+@pytest.mark.parametrize('args,words', [
+    (['builtin:square', '--criterion', 'largest'], 'invalid choice'),
+    (['builtin:square', '--criterion', 'inscribed', '--fingers', '2'], 'needs fingers=3'),
+    (['PRIMITIVE', ], 'radius'),
+])
+def test_bad_criterion_and_primitives_exit_2(tmp_path, args, words):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('type: sphere\ndimensions: [-1.0]\n')
+    out = run_cli('plan', *[str(bad) if a == 'PRIMITIVE' else a for a in args])
+    assert out.returncode == 2
+    assert words in out.stderr and 'Traceback' not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 or 'usage' in out.stderr

@@ -36,7 +36,8 @@ SHARED_MESHES = Path(__file__).resolve().parents[1].parent / 'shared' / 'meshes'
 KEYS_3D = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals', 'grip_center',
            'category', 'outer_side', 'inner_side', 'q1', 'q2', 'force_closure',
            'hull_vertices', 'elapsed_ms', 'prism_axis',
-           'opening', 'grasp_pose', 'upper_bound', 'certified', 'q1_category_guaranteed'}
+           'opening', 'grasp_pose', 'upper_bound', 'certified', 'q1_category_guaranteed',
+           'criterion', 'q_inplane', 'min_altitude'}
 TIMEOUT_S = 300
 
 

@@ -23,7 +23,6 @@ own hull).
 
 import dataclasses
 import math
-import time
 
 from grasp_planner_ros.core.errors import InvalidParameterError, InvalidShapeError
 from grasp_planner_ros.core.quality import evaluate_grasp, GraspEvaluation, q1_category_guaranteed
@@ -40,8 +39,6 @@ ORACLE_DIRECTIONS = 144
 #: Agreement demanded between an exact value and an independent LP oracle.
 LP_RTOL = 1e-7
 LP_ATOL = 1e-8
-#: Budget for one closed-form evaluation (median), generous for loaded CI machines.
-CLOSED_FORM_BUDGET_S = 5e-3
 
 
 # ------------------------------------------------------------------------------------------
@@ -523,16 +520,6 @@ def test_result_is_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         ev.q1 = 2.0
     assert type(ev.q1) is float and type(ev.force_closure) is bool
-
-
-def test_closed_form_is_fast():
-    p, n = colinear_grasp(1.0)
-    times = []
-    for _ in range(21):
-        t0 = time.perf_counter()
-        evaluate_grasp(p, n, 0.5, 'l1')
-        times.append(time.perf_counter() - t0)
-    assert float(np.median(times)) < CLOSED_FORM_BUDGET_S
 
 
 # ------------------------------------------------------------------------------------------

@@ -30,7 +30,7 @@ import struct
 
 import numpy as np
 
-from .errors import InvalidShapeError, ShapeLoadError
+from .errors import first_line, InvalidShapeError, ShapeLoadError
 
 __all__ = ['lzf_decompress', 'ply_is_point_cloud', 'read_pcd', 'read_ply_points']
 
@@ -81,7 +81,7 @@ def read_pcd(path):
         with open(name, 'rb') as stream:
             raw = stream.read()
     except OSError as exc:
-        raise ShapeLoadError(f'cannot read {name}: {_first_line(exc)}') from None
+        raise ShapeLoadError(f'cannot read {name}: {first_line(exc)}') from None
     header, start = _pcd_header(raw, name)
     layout = _pcd_layout(header, name)
     if header['DATA'] == 'ascii':
@@ -91,11 +91,6 @@ def read_pcd(path):
     else:
         xyz = _pcd_compressed(raw[start:], layout, name)
     return _finite_points(xyz, name)
-
-
-def _first_line(exc):
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
 
 
 def _finite_points(xyz, name):
@@ -451,7 +446,7 @@ def read_ply_points(path):
     try:
         loaded = trimesh.load(name, file_type='ply', process=False)
     except Exception as exc:  # noqa: B902 - trimesh raises many unrelated types on bad files
-        raise ShapeLoadError(f'cannot load point cloud {name}: {_first_line(exc)}') from None
+        raise ShapeLoadError(f'cannot load point cloud {name}: {first_line(exc)}') from None
     vertices = getattr(loaded, 'vertices', None)
     faces = getattr(loaded, 'faces', None)
     if vertices is None or len(vertices) == 0 or (faces is not None and len(faces)):

@@ -26,6 +26,7 @@ __all__ = [
     'InvalidParameterError',
     'ShapeLoadError',
     'MalformedMessageError',
+    'first_line',
 ]
 
 
@@ -51,3 +52,9 @@ class ShapeLoadError(GraspPlanningError):
 
 class MalformedMessageError(InvalidShapeError):
     """Serialized message bytes are malformed: truncated, a count past the end, bad layout."""
+
+
+def first_line(exc):
+    """Return the first line of an exception's message (its type name if it has none)."""
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__

@@ -27,7 +27,8 @@ from .pose import plane_axes, plane_normal, principal_axes
 from .quality import evaluate_grasp, q1_category_guaranteed
 from .result import frozen_array, GraspResult
 from .tolerances import OFFSET_ROUNDING_ULPS, REL_DEGENERATE, REL_PLANARITY
-from .validation import as_point_array, check_fingers, check_friction, check_norm
+from .validation import (as_point_array, check_criterion, check_fingers, check_friction,
+                         check_norm)
 
 __all__ = ['plan_grasp', 'mesh_vertices']
 
@@ -59,24 +60,30 @@ def _as_points(shape):
     return as_point_array(shape, dims=(2, 3), name='shape')
 
 
-def plan_grasp(shape, fingers=3, friction=0.5, norm='l1'):
+def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscribed'):
     """
-    Compute the optimum grasp of a shape under the paper's Criterion 1.
+    Compute the optimum grasp of a shape under the paper's Criterion 1 or section 5.1.
 
     Parameters
     ----------
-    shape : (n, 2) float array, (n, 3) float array, or trimesh.Trimesh
+    shape : (n, 2) float array, (n, 3) float array, trimesh.Trimesh, or Primitive
         Polygon vertices (any order; non-convex shapes are grasped through their hull), a
-        point set, or a mesh (only its vertices matter).  Any units and frame; the result
-        is in the same units and frame.
+        point set, a mesh (only its vertices matter), or a solid primitive
+        (:class:`~grasp_planner_ros.core.primitives.Primitive`, in its own frame).  Any
+        units and frame; the result is in the same units and frame.
     fingers : int
         2 (maximum chord, planar shapes only) or 3 (maximum circumscribing equilateral
         triangle in 2-D, prism in 3-D).
     friction : float
         Coulomb friction coefficient mu >= 0 (dimensionless).
     norm : str
-        Finger-force norm for Q1 and Q2: ``'l1'`` (sum of normal forces) or ``'linf'``
-        (largest normal force).
+        Finger-force norm for Q1, Q2 and q_inplane: ``'l1'`` (sum of normal forces) or
+        ``'linf'`` (largest normal force).
+    criterion : str
+        ``'circumscribed'`` (Criterion 1: the maximum chord, circumscribing triangle or
+        prism) or ``'inscribed'`` (section 5.1, three fingers: the largest equilateral
+        triangle with its vertices on the hull's boundary, in the plane or in space, which
+        maximises the resistance to moments within the grip plane, ``q_inplane``).
 
     Returns
     -------
@@ -85,8 +92,8 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1'):
     Raises
     ------
     InvalidParameterError
-        fingers not 2 or 3, friction negative or not finite, unknown norm, or two fingers
-        asked of a solid.
+        fingers not 2 or 3, friction negative or not finite, unknown norm or criterion,
+        two fingers asked of a solid or of the 'inscribed' criterion.
     InvalidShapeError
         Wrong array shape, NaN or infinite coordinates, bad mesh faces.
     DegenerateShapeError
@@ -98,6 +105,10 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1'):
     fingers = check_fingers(fingers)
     mu = check_friction(friction)
     norm = check_norm(norm)
+    criterion = check_criterion(criterion, fingers)
+    if _is_primitive(shape):
+        from .primitives import plan_primitive
+        return plan_primitive(shape, fingers, mu, norm, criterion)
     points = _as_points(shape)
     dimension = points.shape[1]
     # Centre first: huge offsets (1e9) would otherwise swamp the geometry in round-off.  The
@@ -105,14 +116,19 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1'):
     centre = (np.ones(points.shape[0]) @ points) / points.shape[0]
     local = points - centre
     if dimension == 2:
-        contacts2, normals2, extra = _plan_planar(local, fingers, mu, norm,
+        contacts2, normals2, extra = _plan_planar(local, fingers, criterion,
                                                   _offset_noise(centre, local))
 
         def to_world(c2, n2, g2):
             return c2 + centre, n2, g2 + centre
 
         return _finish(2, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
-    return _plan_spatial(local, centre, fingers, mu, norm, start)
+    return _plan_spatial(local, centre, fingers, mu, norm, criterion, start)
+
+
+def _is_primitive(shape):
+    from .primitives import Primitive
+    return isinstance(shape, Primitive)
 
 
 def _offset_noise(centre, local):
@@ -121,9 +137,16 @@ def _offset_noise(centre, local):
     return OFFSET_ROUNDING_ULPS * np.finfo(np.float64).eps * magnitude
 
 
-def _plan_planar(local, fingers, mu, norm, noise=0.0):
+def _plan_planar(local, fingers, criterion, noise=0.0):
     """Solve in 2-D on centred points; return contacts, normals and extra fields."""
     hull = planar.convex_hull_2d(local, noise)
+    if criterion == 'inscribed':
+        from .inscribed import max_inscribed_triangle
+        tri = max_inscribed_triangle(hull)
+        # Exact: the bound is the optimum itself.
+        extra = {'hull_vertices': hull.shape[0], 'criterion': criterion,
+                 'inscribed_side': tri.side, 'upper_bound': tri.side}
+        return tri.points, tri.normals, extra
     if fingers == 2:
         chord = planar.max_chord(hull)
         contacts = hull[chord.indices]
@@ -147,10 +170,18 @@ def _finish(dimension, fingers, mu, norm, contacts, normals, extra, start, to_wo
     world_contacts, world_normals, world_grip = to_world(contacts, normals,
                                                          evaluation.grip_center)
     outer = extra.get('outer_side', evaluation.outer_side)
+    inscribed = extra.get('inscribed_side')
     # The planar algorithms are exact: their bound is the optimum itself.
     bound = extra.get('upper_bound', evaluation.chord_length if fingers == 2 else outer)
+    three = fingers == 3
     guaranteed = q1_category_guaranteed(fingers, mu, norm)
     note = _theorem3_note(fingers, mu, norm, guaranteed)
+    criterion = extra.get('criterion', 'circumscribed')
+    if criterion == 'inscribed':
+        # Section 5.1's grasp is chosen for the contact triangle, not for Q1.
+        guaranteed = False
+        note = ('section 5.1: the largest inscribed equilateral triangle, chosen for '
+                'moments within the grip plane (q_inplane), not for Q1')
     return GraspResult(
         dimension=dimension,
         fingers=fingers,
@@ -166,13 +197,21 @@ def _finish(dimension, fingers, mu, norm, contacts, normals, extra, start, to_wo
         hull_vertices=int(extra['hull_vertices']),
         elapsed_ms=(time.perf_counter() - start) * 1e3,
         chord_length=evaluation.chord_length if fingers == 2 else None,
-        outer_side=float(outer) if fingers == 3 else None,
-        inner_side=float(evaluation.inner_side) if fingers == 3 else None,
+        outer_side=_optional(outer) if three else None,
+        inner_side=_optional(evaluation.inner_side) if three else None,
         prism_axis=extra.get('prism_axis'),
         upper_bound=float(bound),
         q1_category_guaranteed=guaranteed,
         note=note,
+        criterion=criterion,
+        min_altitude=evaluation.min_altitude,
+        q_inplane=evaluation.q_inplane,
+        inscribed_side=_optional(inscribed),
     )
+
+
+def _optional(value):
+    return None if value is None else float(value)
 
 
 def _theorem3_note(fingers, mu, norm, guaranteed):
@@ -187,7 +226,7 @@ def _theorem3_note(fingers, mu, norm, guaranteed):
             'Theorem 3 does not guarantee the returned category maximises Q1')
 
 
-def _plan_spatial(local, centre, fingers, mu, norm, start):
+def _plan_spatial(local, centre, fingers, mu, norm, criterion, start):
     radius = float(np.sqrt(np.max(np.einsum('ij,ij->i', local, local))))
     if radius == 0.0:
         raise DegenerateShapeError('need at least 3 distinct points, got 1')
@@ -203,10 +242,12 @@ def _plan_spatial(local, centre, fingers, mu, norm, start):
         except QhullError:
             hull = None
     if hull is None:
-        return _plan_flat(local, centre, normal, fingers, mu, norm, start, radius)
+        return _plan_flat(local, centre, normal, fingers, mu, norm, criterion, start)
     if fingers == 2:
         raise InvalidParameterError(
             'two-finger grasps are planar: a solid needs fingers=3 (section 5)')
+    if criterion == 'inscribed':
+        return _plan_inscribed_prism(hull, centre, mu, norm, start)
     from .prism import max_circumscribing_prism
     # Each search thread past the first brings its own work space: spent only while it is
     # within the input's size, so that a plan's peak memory stays a small multiple of its
@@ -229,7 +270,26 @@ def _plan_spatial(local, centre, fingers, mu, norm, start):
     return _finish(3, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
 
 
-def _plan_flat(local, centre, normal, fingers, mu, norm, start, radius):
+def _plan_inscribed_prism(hull, centre, mu, norm, start):
+    """Plan a solid under section 5.1: the maximum inscribed equilateral prism."""
+    from .prism.inscribed import max_inscribed_prism
+    prism = max_inscribed_prism(hull)
+    axis = prism.axis
+    basis = plane_axes(axis)[:2]
+    height = float((prism.points @ axis).mean())
+    contacts3, pushes3 = prism.points, prism.pushes
+
+    def to_world(c2, n2, g2):
+        return contacts3 + centre, pushes3, g2 @ basis + height * axis + centre
+
+    extra = {'hull_vertices': hull.shape[0], 'criterion': 'inscribed',
+             'inscribed_side': prism.side, 'prism_axis': frozen_array(axis),
+             'upper_bound': float(prism.upper_bound)}
+    return _finish(3, 3, mu, norm, contacts3 @ basis.T, pushes3 @ basis.T, extra, start,
+                   to_world)
+
+
+def _plan_flat(local, centre, normal, fingers, mu, norm, criterion, start):
     """
     Plan a flat 3-D point set in its plane; report in 3-D with the plane normal.
 
@@ -242,7 +302,7 @@ def _plan_flat(local, centre, normal, fingers, mu, norm, start, radius):
     pts2 = local @ basis.T
     if pts2.shape[0] < 3:
         raise DegenerateShapeError(f'need at least 3 distinct points, got {pts2.shape[0]}')
-    contacts2, normals2, extra = _plan_planar(pts2, fingers, mu, norm,
+    contacts2, normals2, extra = _plan_planar(pts2, fingers, criterion,
                                               _offset_noise(centre, local))
 
     def to_world(c2, n2, g2):

@@ -51,11 +51,21 @@ def _title(result):
     head = f'{result.fingers}-finger {result.category} grasp'
     if result.fingers == 2:
         size = f'chord {result.chord_length:.4g}'
+    elif result.criterion == 'inscribed':
+        size = (f'inscribed side {result.inscribed_side:.4g}, '
+                f'q_inplane = {result.q_inplane:.4g}')
     else:
         size = f's_o {result.outer_side:.4g}, s_i {result.inner_side:.2g}'
     return (f'{head}: {size}\nQ1 = {result.q1:.4g}, Q2 = {result.q2:.4g} '
             f'(mu = {result.friction:g}, {result.norm}), force closure: '
             f'{"yes" if result.force_closure else "no"}')
+
+
+def _triangle(contacts, pushes, result):
+    """Return the triangle the criterion maximises, (3, 2), and its legend label."""
+    if result.criterion == 'inscribed':
+        return contacts, 'inscribed equilateral triangle'
+    return outer_triangle(contacts, pushes), 'circumscribing equilateral triangle'
 
 
 def _cone_segments(contacts, pushes, mu, length):
@@ -82,6 +92,9 @@ def plot_grasp(shape, result, path):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    from .primitives import Primitive, primitive_points
+    if isinstance(shape, Primitive):
+        shape = primitive_points(shape)[0]
     if result.dimension == 2:
         fig = _plot_planar(plt, np.asarray(shape, dtype=np.float64), result)
     else:
@@ -109,10 +122,9 @@ def _plot_planar(plt, points, result):
         ax.plot(contacts[:, 0], contacts[:, 1], '-', color='#c0392b', lw=2.0,
                 label='maximum chord')
     else:
-        tri = outer_triangle(contacts, pushes)
+        tri, label = _triangle(contacts, pushes, result)
         tring = np.vstack([tri, tri[:1]])
-        ax.plot(tring[:, 0], tring[:, 1], '-', color='#c0392b', lw=1.8,
-                label='circumscribing equilateral triangle')
+        ax.plot(tring[:, 0], tring[:, 1], '-', color='#c0392b', lw=1.8, label=label)
     for k, (a, b) in enumerate(_cone_segments(contacts, pushes, result.friction,
                                               0.25 * span)):
         ax.plot([a[0], b[0]], [a[1], b[1]], color='#e67e22', lw=1.0,
@@ -157,11 +169,11 @@ def _plot_spatial(plt, shape, result):
         e2 = np.cross(axis, e1)
         basis = np.stack([e1, e2])
         height = float(np.mean(contacts @ axis))
-        tri2 = outer_triangle(contacts @ basis.T, pushes @ basis.T)
+        tri2, label = _triangle(contacts @ basis.T, pushes @ basis.T, result)
         tri3 = tri2 @ basis + height * axis
         ring = np.vstack([tri3, tri3[:1]])
         ax.plot(ring[:, 0], ring[:, 1], ring[:, 2], '-', color='#c0392b', lw=1.8,
-                label='prism cross-section')
+                label='prism cross-section: ' + label)
     else:
         ax.plot(contacts[:, 0], contacts[:, 1], contacts[:, 2], '-', color='#c0392b', lw=2,
                 label='maximum chord')

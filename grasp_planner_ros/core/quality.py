@@ -51,6 +51,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from .errors import InvalidParameterError, InvalidShapeError
+from .inplane import inplane_moment, min_altitude
 from .result import frozen_array
 from .tolerances import ANGLE_TOL, REL_CATEGORY, REL_LP_ZERO, REL_QUALITY_ZERO
 from .validation import as_point_array, check_fingers, check_friction, check_norm
@@ -90,6 +91,11 @@ class GraspEvaluation:
     outer_side, inner_side : float or None
         Sides s_o and s_i of the outer and inner triangles (three fingers only), input units;
         None when the triangle is not defined (two of its lines parallel).
+    min_altitude : float or None
+        Smallest altitude of the contact triangle (three fingers only), input units.
+    q_inplane : float or None
+        Worst-case moment within the grip plane resisted with unit finger-force norm (three
+        fingers only; :mod:`.inplane`), input units of length.
 
     """
 
@@ -101,6 +107,8 @@ class GraspEvaluation:
     chord_length: Optional[float] = None
     outer_side: Optional[float] = None
     inner_side: Optional[float] = None
+    min_altitude: Optional[float] = None
+    q_inplane: Optional[float] = None
 
 
 def q1_category_guaranteed(fingers, friction, norm):
@@ -143,7 +151,8 @@ def evaluate_grasp(contacts, normals, friction, norm='l1'):
     Returns
     -------
     GraspEvaluation
-        Category, center of grip, Q1, Q2, force closure and the chord or triangle sides.
+        Category, center of grip, Q1, Q2, force closure, the chord or triangle sides and,
+        for three fingers, the contact triangle's minimum altitude and ``q_inplane``.
         Two fingers: lines of action within ``ANGLE_TOL`` of parallel are 'colinear' when
         they are within ``REL_CATEGORY`` times the chord of each other (whatever the push
         senses, as in the paper's definition by lines of action), else 'parallel'.  Three
@@ -230,6 +239,7 @@ def _evaluate(pts, nrm, mu, norm):
     if q2 is None:
         q2 = _q2_lp(unit, nrm, tang, mu, norm)
     closure = q1 > 0.0 and q2 > 0.0
+    altitude = min_altitude(unit) * size if pts.shape[0] == 3 else None
     grip_center = frozen_array((centroid + spread * center) * mag, shape=(2,))
 
     def _length(value):
@@ -244,6 +254,8 @@ def _evaluate(pts, nrm, mu, norm):
         chord_length=_length(chord),
         outer_side=_length(outer),
         inner_side=_length(inner),
+        min_altitude=altitude,
+        q_inplane=None if altitude is None else inplane_moment(altitude, mu, norm),
     )
 
 

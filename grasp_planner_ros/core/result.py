@@ -40,6 +40,10 @@ def _vec(arr):
     return [float(x) for x in arr]
 
 
+def _optional(value):
+    return None if value is None else float(value)
+
+
 @dataclass(frozen=True)
 class GraspResult:
     """
@@ -68,6 +72,16 @@ class GraspResult:
         Distance between the two contacts (two fingers only), input units.
     outer_side, inner_side : float or None
         Sides s_o and s_i of the outer and inner triangles (three fingers only), input units.
+    criterion : str
+        'circumscribed' (the paper's Criterion 1) or 'inscribed' (section 5.1: the largest
+        equilateral triangle with its vertices on the hull's boundary, three fingers).
+    min_altitude : float or None
+        Smallest altitude of the contact triangle (three fingers only), input units.
+    q_inplane : float or None
+        Worst-case moment within the grip plane resisted with unit finger-force norm (three
+        fingers only; :mod:`~grasp_planner_ros.core.inplane`), input units of length.
+    inscribed_side : float or None
+        Side of the contact triangle of an 'inscribed' result (equilateral), input units.
     q1 : float
         Largest in-plane force through the grip center resisted with unit finger-force norm
         (dimensionless, scale-free).
@@ -87,7 +101,8 @@ class GraspResult:
         for a result in plane coordinates (``contacts`` (k, 2)), whose normal is +z.
     upper_bound : float or None
         A certified upper bound on the optimum's size (``opening``) over all grasps: equal
-        to it for the exact planar algorithms, the branch and bound's bound in 3-D.
+        to it for the exact planar algorithms, the branch and bound's bound in 3-D, widened
+        by a tessellation's proven error for round primitives.
     q1_category_guaranteed : bool
         Whether the paper guarantees that the returned category maximises Q1 for this norm
         and friction angle (always under L1; Theorem 3 under L-infinity).
@@ -116,11 +131,24 @@ class GraspResult:
     upper_bound: Optional[float] = None
     q1_category_guaranteed: bool = True
     note: str = ''
+    criterion: str = 'circumscribed'
+    min_altitude: Optional[float] = None
+    q_inplane: Optional[float] = None
+    inscribed_side: Optional[float] = None
 
     @property
     def opening(self):
-        """Return the grasp's size, input units: the chord length or the outer side s_o."""
-        return self.chord_length if self.fingers == 2 else self.outer_side
+        """
+        Return the size the criterion maximises, input units.
+
+        The chord length (two fingers), the outer side s_o ('circumscribed') or the contact
+        triangle's side ('inscribed').
+        """
+        if self.fingers == 2:
+            return self.chord_length
+        if self.criterion == 'inscribed':
+            return self.inscribed_side
+        return self.outer_side
 
     @property
     def certified(self):
@@ -159,7 +187,9 @@ class GraspResult:
         Return the CLI's JSON object: plain Python floats, lists and bools, no NaN.
 
         Beside the attributes it holds ``opening``, ``grasp_pose`` (``position`` and
-        ``orientation`` x, y, z, w) and ``certified``; ``upper_bound`` is null when unknown.
+        ``orientation`` x, y, z, w) and ``certified``; ``upper_bound`` is null when unknown,
+        ``q_inplane`` and ``min_altitude`` are null for two fingers, and ``inscribed_side``
+        is present for the 'inscribed' criterion only.
 
         Raises
         ------
@@ -176,14 +206,19 @@ class GraspResult:
             'normals': [_vec(n) for n in self.normals],
             'grip_center': _vec(self.grip_center),
             'category': self.category,
+            'criterion': self.criterion,
         }
         if self.fingers == 2:
             out['chord_length'] = float(self.chord_length)
         else:
-            out['outer_side'] = float(self.outer_side)
-            out['inner_side'] = float(self.inner_side)
+            out['outer_side'] = _optional(self.outer_side)
+            out['inner_side'] = _optional(self.inner_side)
+        if self.inscribed_side is not None:
+            out['inscribed_side'] = float(self.inscribed_side)
         out['q1'] = float(self.q1)
         out['q2'] = float(self.q2)
+        out['q_inplane'] = _optional(self.q_inplane)
+        out['min_altitude'] = _optional(self.min_altitude)
         out['force_closure'] = bool(self.force_closure)
         out['hull_vertices'] = int(self.hull_vertices)
         out['elapsed_ms'] = float(self.elapsed_ms)
@@ -192,7 +227,7 @@ class GraspResult:
         out['opening'] = float(self.opening)
         position, orientation = self.grasp_pose
         out['grasp_pose'] = {'position': _vec(position), 'orientation': _vec(orientation)}
-        out['upper_bound'] = None if self.upper_bound is None else float(self.upper_bound)
+        out['upper_bound'] = _optional(self.upper_bound)
         out['certified'] = self.certified
         out['q1_category_guaranteed'] = bool(self.q1_category_guaranteed)
         return out

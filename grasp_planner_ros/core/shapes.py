@@ -15,21 +15,27 @@
 """
 Built-in shapes and shape files: polygons, point sets and meshes.
 
-``load_shape(spec)`` accepts ``builtin:NAME`` or a path.  Planar shapes come back as
-(n, 2) float arrays, point files and point clouds (``.pcd``, point-only ``.ply``) as (n, 3)
-arrays, meshes as :class:`trimesh.Trimesh`.
+``load_shape(spec)`` accepts ``builtin:NAME``, ``builtin:NAME:key=value,...`` (the smooth
+builtins of :data:`BUILTIN_PARAMETERS`) or a path.  Planar shapes come back as (n, 2) float
+arrays, point files and point clouds (``.pcd``, point-only ``.ply``) as (n, 3) arrays,
+meshes as :class:`trimesh.Trimesh`, solid primitive files (``.yaml``, ``.yml``, or a
+``.json`` object with a ``"type"``) as :class:`~grasp_planner_ros.core.primitives.Primitive`.
 """
 
 import json
+import math
 import os
 
 import numpy as np
 
+from . import solids
 from .clouds import ply_is_point_cloud, read_pcd, read_ply_points
-from .errors import ShapeLoadError
+from .errors import first_line, ShapeLoadError
+from .primitive_files import load_primitive, primitive_from_dict
 from .validation import as_point_array
 
-__all__ = ['BUILTINS_2D', 'BUILTINS_3D', 'builtin_shape', 'load_shape', 'MESH_EXTENSIONS']
+__all__ = ['BUILTIN_PARAMETERS', 'BUILTINS_2D', 'BUILTINS_3D', 'builtin_help', 'builtin_shape',
+           'load_shape', 'MAX_BUILTIN_POINTS', 'MESH_EXTENSIONS']
 
 #: File endings loaded as meshes by trimesh.
 MESH_EXTENSIONS = ('.stl', '.obj', '.ply', '.off', '.glb', '.gltf', '.3mf', '.dae')
@@ -48,13 +54,13 @@ def _triangle():
     return np.array([[0.0, 0.0], [1.0, 0.0], [0.5, np.sqrt(3.0) / 2.0]])
 
 
-def _ellipse():
-    angles = 2.0 * np.pi * np.arange(256) / 256
-    return np.column_stack([2.0 * np.cos(angles), np.sin(angles)])
+def _ellipse(a=2.0, b=1.0, n=256):
+    angles = 2.0 * np.pi * np.arange(n) / n
+    return np.column_stack([a * np.cos(angles), b * np.sin(angles)])
 
 
-def _circle():
-    return _regular_polygon(256)
+def _circle(r=1.0, n=256):
+    return _regular_polygon(n, r)
 
 
 def _star():
@@ -71,8 +77,8 @@ def _l_shape():
 BUILTINS_2D = {
     'square': ('unit square, side 1', _square),
     'triangle': ('equilateral triangle, side 1', _triangle),
-    'ellipse': ('ellipse, semi-axes 2 and 1, 256 vertices', _ellipse),
-    'circle': ('circle, radius 1, 256 vertices', _circle),
+    'ellipse': ('ellipse, semi-axes a=2 (x) and b=1 (y), n=256 vertices', _ellipse),
+    'circle': ('circle, radius r=1, n=256 vertices', _circle),
     'star': ('non-convex five-pointed star, radii 1 and 0.4', _star),
     'lshape': ('non-convex L shape, 2 by 1.5', _l_shape),
 }
@@ -106,9 +112,11 @@ def _cylinder():
     return _trimesh().creation.cylinder(radius=0.5, height=2.0, sections=64)
 
 
-def _ellipsoid():
+def _ellipsoid(a=1.5, b=1.0, c=0.6, n=None):
+    if n is not None:   # n points on the surface: a Fibonacci sphere, scaled
+        return solids.ellipsoid((a, b, c), n)
     mesh = _trimesh().creation.icosphere(subdivisions=3, radius=1.0)
-    mesh.apply_scale((1.5, 1.0, 0.6))
+    mesh.apply_scale((a, b, c))
     return mesh
 
 
@@ -119,31 +127,118 @@ BUILTINS_3D = {
     'box': ('box 1 x 0.6 x 0.3', _box),
     'icosphere': ('icosphere, radius 1, 642 vertices', _icosphere),
     'cylinder': ('cylinder, radius 0.5, height 2, 64 sections', _cylinder),
-    'ellipsoid': ('ellipsoid, semi-axes 1.5, 1, 0.6', _ellipsoid),
+    'ellipsoid': ('ellipsoid, semi-axes a=1.5, b=1, c=0.6 (x, y, z): the icosphere mesh '
+                  '(642 vertices) scaled, or n points on the surface if n is given',
+                  _ellipsoid),
 }
+
+#: The smooth builtins' parameters (``builtin:NAME:key=value,...``; defaults in the
+#: descriptions): lengths are semi-axes or radii, finite and > 0, in the shape's units;
+#: ``n`` is the vertex (2-D) or point (3-D) count.
+BUILTIN_PARAMETERS = {
+    'circle': ('r', 'n'),
+    'ellipse': ('a', 'b', 'n'),
+    'ellipsoid': ('a', 'b', 'c', 'n'),
+}
+
+#: Most vertices or points a parameterised builtin may have (16 MB in 2-D, 24 MB in 3-D).
+MAX_BUILTIN_POINTS = 10 ** 6
+#: Fewest: a polygon needs 3 vertices, a solid 4 points.
+_MIN_BUILTIN_POINTS = {2: 3, 3: 4}
+
+
+def builtin_help():
+    """
+    Return the builtin names for a help text, parameters in brackets.
+
+    For example ``circle[:r,n], ellipse[:a,b,n], ...; 3-D: box, ...``.
+    """
+    def names(table):
+        return ', '.join(n + (f'[:{",".join(BUILTIN_PARAMETERS[n])}]'
+                              if n in BUILTIN_PARAMETERS else '') for n in sorted(table))
+    return f'{names(BUILTINS_2D)}; 3-D: {names(BUILTINS_3D)}'
 
 
 def builtin_shape(name):
     """
-    Return the builtin shape *name*: an (n, 2) array or a trimesh.Trimesh.
+    Return the builtin shape *name*: an (n, 2) array, an (n, 3) array or a trimesh.Trimesh.
+
+    *name* is ``NAME`` or ``NAME:key=value,key=value`` for a name of
+    :data:`BUILTIN_PARAMETERS` (for example ``ellipse:a=3,b=1,n=1024``); keys left out keep
+    their defaults.  An ellipse or circle has n vertices at equal parameter steps from
+    (a, 0); an ellipsoid with ``n`` is n surface points (a scaled Fibonacci sphere,
+    :func:`~grasp_planner_ros.core.solids.ellipsoid`), without it the scaled icosphere mesh.
 
     Raises
     ------
     ShapeLoadError
-        Unknown name.
+        Unknown name; parameters for a builtin that takes none; a parameter not key=value,
+        unknown, repeated, a length not finite and > 0, or n not an integer from 3 (2-D) or
+        4 (3-D) to :data:`MAX_BUILTIN_POINTS`.
 
     """
-    if name in BUILTINS_2D:
-        return BUILTINS_2D[name][1]()
-    if name in BUILTINS_3D:
-        return BUILTINS_3D[name][1]()
-    known = ', '.join(sorted(BUILTINS_2D) + sorted(BUILTINS_3D))
-    raise ShapeLoadError(f'unknown builtin shape {name!r}; known: {known}')
+    base, sep, text = name.partition(':')
+    table = BUILTINS_2D if base in BUILTINS_2D else BUILTINS_3D
+    if base not in table:
+        known = ', '.join(sorted(BUILTINS_2D) + sorted(BUILTINS_3D))
+        raise ShapeLoadError(f'unknown builtin shape {base!r}; known: {known}')
+    if not sep:
+        return table[base][1]()
+    if base not in BUILTIN_PARAMETERS:
+        raise ShapeLoadError(f'builtin {base!r} takes no parameters, got {text!r}')
+    dimension = 2 if table is BUILTINS_2D else 3
+    return table[base][1](**_builtin_parameters(base, text, dimension))
+
+
+def _builtin_parameters(name, text, dimension):
+    """Parse ``key=value,...`` of builtin *name*; return the keyword arguments."""
+    if not text.strip():
+        raise ShapeLoadError(f'builtin {name!r}: empty parameter list after ":"')
+    keys = BUILTIN_PARAMETERS[name]
+    values = {}
+    for item in text.split(','):
+        key, eq, value = (part.strip() for part in item.partition('='))
+        if not eq or not key:
+            raise ShapeLoadError(f'builtin {name!r}: parameter {item.strip()!r} is not '
+                                 'key=value')
+        if key not in keys:
+            raise ShapeLoadError(f'builtin {name!r}: unknown parameter {key!r}; known: '
+                                 f'{", ".join(keys)}')
+        if key in values:
+            raise ShapeLoadError(f'builtin {name!r}: parameter {key!r} given twice')
+        values[key] = (_builtin_count(name, value, dimension) if key == 'n'
+                       else _builtin_length(name, key, value))
+    return values
+
+
+def _builtin_length(name, key, text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise ShapeLoadError(
+            f'builtin {name!r}: parameter {key!r} must be a number, got {text!r}') from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise ShapeLoadError(
+            f'builtin {name!r}: parameter {key!r} must be finite and > 0, got {text!r}')
+    return value
+
+
+def _builtin_count(name, text, dimension):
+    low = _MIN_BUILTIN_POINTS[dimension]
+    try:
+        count = int(text)
+    except ValueError:
+        raise ShapeLoadError(
+            f"builtin {name!r}: parameter 'n' must be an integer, got {text!r}") from None
+    if not low <= count <= MAX_BUILTIN_POINTS:
+        raise ShapeLoadError(f"builtin {name!r}: parameter 'n' must be from {low} to "
+                             f'{MAX_BUILTIN_POINTS}, got {count}')
+    return count
 
 
 def load_shape(spec):
     """
-    Load a shape from ``builtin:NAME`` or a file path.
+    Load a shape from ``builtin:NAME`` (see :func:`builtin_shape`) or a file path.
 
     Text (``.csv``, ``.txt``, ``.xyz``, anything else not listed below): rows of two or
     three numbers split by commas or white space, one optional header row, ``#`` comments.
@@ -154,13 +249,19 @@ def load_shape(spec):
     their finite points as an (n, 3) array; points with a NaN or infinite coordinate (the
     holes of organized clouds) are dropped.  Meshes (:data:`MESH_EXTENSIONS`, a ``.ply``
     with faces among them): loaded with trimesh; scenes with many bodies are merged.
+    Solid primitives: a ``.yaml`` or ``.yml`` file, or a ``.json`` file whose top-level
+    object has a ``"type"`` key, is read by
+    :func:`~grasp_planner_ros.core.primitives.primitive_from_dict` and comes back as a
+    :class:`~grasp_planner_ros.core.primitives.Primitive`.
 
     Raises
     ------
     ShapeLoadError
-        Missing or unreadable file, unparsable rows, unknown builtin, unsupported content.
+        Missing or unreadable file, unparsable rows, unknown builtin, unsupported content,
+        invalid JSON or YAML.
     InvalidShapeError
-        Wrong column count, NaN or infinite values (a point cloud: no finite point).
+        Wrong column count, NaN or infinite values (a point cloud: no finite point), a bad
+        primitive.
 
     """
     if not isinstance(spec, str) or not spec:
@@ -178,25 +279,22 @@ def load_shape(spec):
         return read_ply_points(spec)
     if ext in MESH_EXTENSIONS:
         return _load_mesh(spec)
+    if ext in ('.yaml', '.yml'):
+        return load_primitive(spec)
     if ext == '.npy':
         try:
             data = np.load(spec, allow_pickle=False)
         except (OSError, ValueError) as exc:
-            raise ShapeLoadError(f'cannot read {spec}: {_first_line(exc)}') from None
+            raise ShapeLoadError(f'cannot read {spec}: {first_line(exc)}') from None
         return as_point_array(data, name=os.path.basename(spec))
     try:
         with open(spec, 'r', encoding='utf-8') as handle:
             text = handle.read()
     except (OSError, UnicodeDecodeError) as exc:
-        raise ShapeLoadError(f'cannot read {spec}: {_first_line(exc)}') from None
+        raise ShapeLoadError(f'cannot read {spec}: {first_line(exc)}') from None
     if ext == '.json':
         return _parse_json(text, spec)
     return _parse_text(text, spec)
-
-
-def _first_line(exc):
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
 
 
 def _load_mesh(path):
@@ -205,9 +303,9 @@ def _load_mesh(path):
         loaded = trimesh.load(path, force='mesh', process=False)
     except IndexError as exc:
         raise ShapeLoadError(
-            f'cannot load mesh {path}: face index out of range ({_first_line(exc)})') from None
+            f'cannot load mesh {path}: face index out of range ({first_line(exc)})') from None
     except Exception as exc:  # noqa: B902 - trimesh raises many unrelated types on bad files
-        raise ShapeLoadError(f'cannot load mesh {path}: {_first_line(exc)}') from None
+        raise ShapeLoadError(f'cannot load mesh {path}: {first_line(exc)}') from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise ShapeLoadError(f'cannot load mesh {path}: no triangle mesh in file')
     if len(loaded.vertices) == 0:
@@ -222,6 +320,8 @@ def _parse_json(text, path):
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ShapeLoadError(f'{path}: invalid JSON: {exc.msg} (line {exc.lineno})') from None
+    if isinstance(data, dict) and 'type' in data:
+        return primitive_from_dict(data, source=path)
     if isinstance(data, dict):
         if 'points' not in data:
             raise ShapeLoadError(f'{path}: JSON object has no "points" list')

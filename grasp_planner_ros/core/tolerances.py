@@ -116,3 +116,19 @@ __all__ += ['REL_TINY_BOX']
 REL_OUTLIER_SLACK = 1e-12
 
 __all__ += ['REL_OUTLIER_SLACK']
+
+#: Relative error bound aimed at by the default tessellation of a cylinder or cone primitive
+#: (:mod:`.primitives`): the solid's optimum is at most this fraction above that of its
+#: regular N-gon polytope, N the smallest multiple of 12 with 1 / cos(pi / N) - 1 below it.
+PRIMITIVE_REL_ERROR = 1e-5
+
+__all__ += ['PRIMITIVE_REL_ERROR']
+
+#: Relative slack of the inscribed prism's certified cell bounds
+#: (:mod:`.prism.inscribed_bounds`, :mod:`.prism.inscribed_polish`) and of the apex-inside
+#: and foot-on-edge tests of :func:`.inscribed.max_contained_side`, relative to the
+#: polygon's size: they may only err upwards, and the section computations carry rounding of
+#: a few ulps.
+REL_INSCRIBED_ROUNDING = 1e-10
+
+__all__ += ['REL_INSCRIBED_ROUNDING']

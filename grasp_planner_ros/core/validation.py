@@ -21,9 +21,9 @@ import numpy as np
 
 from .errors import InvalidParameterError, InvalidShapeError
 
-__all__ = ['FINGER_COUNTS', 'MIN_FRICTION', 'NORMS', 'MAX_NEIGHBOURS', 'check_fingers',
+__all__ = ['FINGER_COUNTS', 'MIN_FRICTION', 'NORMS', 'CRITERIA', 'MAX_NEIGHBOURS', 'check_fingers',
            'check_friction', 'check_neighbours', 'check_std_ratio',
-           'check_norm', 'as_point_array']
+           'check_norm', 'check_criterion', 'as_point_array']
 
 #: Finger counts the planner solves: the maximum chord (2) and the triangle or prism (3).
 FINGER_COUNTS = (2, 3)
@@ -33,6 +33,11 @@ MIN_FRICTION = 0.0
 
 #: Finger-force norms understood by the planner.
 NORMS = ('l1', 'linf')
+
+#: Optimality criteria: the paper's Criterion 1 (maximum chord, circumscribing triangle or
+#: prism) and section 5.1's moments within the grip plane (maximum inscribed equilateral
+#: triangle or prism, three fingers only).
+CRITERIA = ('circumscribed', 'inscribed')
 
 
 def check_fingers(fingers):
@@ -63,6 +68,23 @@ def check_norm(norm):
         names = ', '.join(repr(n) for n in NORMS)
         raise InvalidParameterError(f'norm must be one of {names}, got {norm!r}')
     return norm.lower()
+
+
+def check_criterion(criterion, fingers=3):
+    """
+    Return the criterion name, or raise :class:`InvalidParameterError`.
+
+    Unknown names are refused, and 'inscribed' with two fingers: section 5.1's criterion
+    is about the triangle of three contacts.
+    """
+    if not isinstance(criterion, str) or criterion.lower() not in CRITERIA:
+        names = ', '.join(repr(c) for c in CRITERIA)
+        raise InvalidParameterError(f'criterion must be one of {names}, got {criterion!r}')
+    criterion = criterion.lower()
+    if criterion == 'inscribed' and fingers == 2:
+        raise InvalidParameterError(
+            "criterion 'inscribed' needs fingers=3: it maximises the contact triangle")
+    return criterion
 
 
 #: Most neighbours the outlier filter scores a point by: beyond this the score is no longer

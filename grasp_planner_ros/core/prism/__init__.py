@@ -19,6 +19,11 @@ The exact maximum circumscribing equilateral prism (paper section 5.2): one modu
 module each (:mod:`.enumeration`, :mod:`.ascent`, :mod:`.band`, :mod:`.pruned`,
 :mod:`.boxes`), each over its compiled kernel (``_<search>.pyx``); the closed forms they
 share are written once, in ``_closed_forms.pxd``.
+
+Section 5.1's maximum *inscribed* equilateral prism is :mod:`.inscribed` (the entry point,
+``max_inscribed_prism``), over :mod:`.sections` (exact sections and projections of the
+polytope), :mod:`.inscribed_bounds` (the certified cell bounds) and :mod:`.inscribed_polish`
+(the achieved triangles); the planner imports it when asked for that criterion.
 """
 
 from .solver import (default_threads, max_circumscribing_prism, MAX_THREADS,
