@@ -14,7 +14,10 @@
     friction_coefficient: 0.5
     # Finger-force norm of the quality measures: 'l1' (sum) or 'linf' (largest force).
     force_norm: l1
-    # Frame of shape_msgs/Mesh inputs (they carry no header).
+    # Optimality criterion: 'circumscribed' (Criterion 1) or 'inscribed' (section 5.1,
+    # largest inscribed equilateral triangle or prism; needs fingers 3).
+    criterion: circumscribed
+    # Frame of shape_msgs/Mesh and SolidPrimitive inputs (they carry no header).
     mesh_frame_id: base_link
     # Mesh file or builtin:NAME planned by the ~/plan service when set; '' = none.
     mesh_file: ''

@@ -36,12 +36,13 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter as NodeParameter
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import PointCloud2
-from shape_msgs.msg import Mesh
+from shape_msgs.msg import Mesh, SolidPrimitive
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 
 # Isolation: rclpy reads these at rclpy.init, which no test calls before importing us.
@@ -122,6 +123,27 @@ class Ros:
         self._thread.join(TIMEOUT)
 
 
+def start_planners(ros):
+    """
+    Yield a function that starts planners ``(solver, **parameters) -> (node, probe)``.
+
+    The ``start`` fixture of conftest.py: every planner started is closed at the end.
+    """
+    from grasp_planner_ros import plan_grasp
+    started = []
+
+    def start_planner(solver=plan_grasp, **values):
+        spun = SpunPlanner(
+            ros, default_config=False, solver=solver,
+            parameter_overrides=[NodeParameter(k, value=v) for k, v in values.items()])
+        started.append(spun)
+        return spun.node, spun.probe
+
+    yield start_planner
+    for spun in started:
+        spun.close()
+
+
 class SpunPlanner:
     """
     A planner node in a fresh namespace, spun as main() spins it, and a connected probe.
@@ -167,6 +189,9 @@ class Probe(Node):
                                                  input_qos(10))
         self.mesh_pub = self.create_publisher(Mesh, 'object_mesh', input_qos(10))
         self.cloud_pub = self.create_publisher(PointCloud2, 'object_cloud', input_qos(10))
+        self.primitive_pub = self.create_publisher(SolidPrimitive, 'object_primitive',
+                                                   input_qos(10))
+        self.marker_pub = self.create_publisher(Marker, 'object_marker', input_qos(10))
         self.create_subscription(PoseArray, 'grasp_contacts', self._on_poses, OUTPUT_QOS)
         self.create_subscription(PoseStamped, 'grasp_pose',
                                  self._appender(self.hand_poses), OUTPUT_QOS)
@@ -232,9 +257,9 @@ class Probe(Node):
         """Wait until the planner subscribes our inputs and serves its services."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if (self.polygon_pub.get_subscription_count() > 0
-                    and self.mesh_pub.get_subscription_count() > 0
-                    and self.cloud_pub.get_subscription_count() > 0
+            inputs = (self.polygon_pub, self.mesh_pub, self.cloud_pub, self.primitive_pub,
+                      self.marker_pub)
+            if (all(pub.get_subscription_count() > 0 for pub in inputs)
                     and self.plan_client.service_is_ready()
                     and self.set_client.service_is_ready()
                     and self.get_client.service_is_ready()):

@@ -31,15 +31,15 @@ import time
 from bag_helpers import (LATCHED_QOS, MESH_TOPIC, mixed_records, polygon_msg, POLYGON_TOPIC,
                          random_polygon, read_bag, Record, write_bag)
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PolygonStamped, PoseArray, PoseStamped
+from geometry_msgs.msg import Point, Point32, PolygonStamped, PoseArray, PoseStamped
 from grasp_planner_ros import plan_grasp
 from grasp_planner_ros.cli import main as cli_main
 from grasp_planner_ros.ros.bag import plan_bag
-from grasp_planner_ros.ros.bagio import (CLOUD_TYPE, MARKERS_TYPE, MESH_TYPE, POLYGON_TYPE,
-                                         POSES_TYPE)
+from grasp_planner_ros.ros.bagio import (CLOUD_TYPE, MARKER_TYPE, MARKERS_TYPE, MESH_TYPE,
+                                         POLYGON_TYPE, POSES_TYPE, PRIMITIVE_TYPE)
 from grasp_planner_ros.ros.conversions import (arrays_from_mesh, cloud_from_points,
                                                plan_from_message, points_from_polygon)
-from grasp_planner_ros.ros.params import default_config, PlannerConfig
+from grasp_planner_ros.ros.params import config_from_parameters, default_config, PlannerConfig
 from grasp_planner_ros.ros.replay import _replay_qos
 import numpy as np
 from proc_helpers import interrupt
@@ -50,9 +50,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
-from shape_msgs.msg import Mesh
+from shape_msgs.msg import Mesh, SolidPrimitive
 from std_msgs.msg import Header, String
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 REPO = Path(__file__).resolve().parents[1]
 DOMAIN_ID = os.getpid() % 90 + 110
@@ -105,7 +105,8 @@ def config():
 
 
 def deserialize(rec):
-    cls = {MESH_TYPE: Mesh, POLYGON_TYPE: PolygonStamped, CLOUD_TYPE: PointCloud2}[rec.msgtype]
+    cls = {MESH_TYPE: Mesh, POLYGON_TYPE: PolygonStamped, CLOUD_TYPE: PointCloud2,
+           PRIMITIVE_TYPE: SolidPrimitive, MARKER_TYPE: Marker}[rec.msgtype]
     return deserialize_message(rec.data, cls)
 
 
@@ -113,7 +114,7 @@ def node_outputs(rec, cfg):
     """Return what the node's code gives for a recorded message, stamped at its log time."""
     msg = deserialize(rec)
     header = None
-    if rec.msgtype == MESH_TYPE:
+    if rec.msgtype in (MESH_TYPE, PRIMITIVE_TYPE):
         header = Header(frame_id=cfg.mesh_frame_id,
                         stamp=Time(sec=rec.stamp // 10**9, nanosec=rec.stamp % 10**9))
     return plan_from_message(msg, cfg, header)
@@ -308,6 +309,48 @@ def test_cloud_topics_are_planned_like_the_node(tmp_path, capsys, selected):
         assert_same_poses(deserialize_message(poses.data, PoseArray), expected.poses)
         assert expected.poses.header.frame_id == 'camera'
     assert any(r.topic == POLYGON_TOPIC + '/grasp_pose' for r in written) != selected
+
+
+def _object_records(start_ns=1_700_000_000_000_000_000):
+    """Return records: two primitives, a TRIANGLE_LIST and a CUBE marker, a polygon."""
+    cylinder = SolidPrimitive(type=SolidPrimitive.CYLINDER, dimensions=[0.2, 0.05])
+    prism = SolidPrimitive(type=SolidPrimitive.PRISM, dimensions=[0.1])
+    prism.polygon.points = [Point32(x=x, y=y) for x, y in ((0.0, 0.0), (0.1, 0.0), (0.0, 0.1))]
+    tetra = [(0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.0, 0.1, 0.0), (0.0, 0.0, 0.1)]
+    corners = [Point(x=x, y=y, z=z) for face in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))
+               for x, y, z in (tetra[i] for i in face)]
+    marker = Marker(header=Header(frame_id='camera', stamp=Time(sec=5)),
+                    type=Marker.TRIANGLE_LIST, points=corners)
+    marker.scale.x = marker.scale.y = marker.scale.z = 1.0
+    marker.pose.orientation.w = 1.0
+    cube = Marker(header=marker.header, type=Marker.CUBE)
+    polygon = polygon_msg(np.array([[0.0, 0.0], [1.0, 0.0], [0.2, 0.8]]), stamp_ns=start_ns)
+    return [Record('/objects/primitive', PRIMITIVE_TYPE, start_ns, serialize_message(cylinder)),
+            Record('/objects/primitive', PRIMITIVE_TYPE, start_ns + 1, serialize_message(prism)),
+            Record('/objects/marker', MARKER_TYPE, start_ns + 2, serialize_message(marker)),
+            Record('/objects/marker', MARKER_TYPE, start_ns + 3, serialize_message(cube)),
+            Record(POLYGON_TOPIC, POLYGON_TYPE, start_ns + 4, serialize_message(polygon))]
+
+
+@pytest.mark.parametrize('criterion', ['circumscribed', 'inscribed'])
+def test_primitive_and_marker_topics_are_planned_like_the_node(tmp_path, capsys, criterion):
+    records = _object_records()
+    write_bag(tmp_path / 'in', 'mcap', records)
+    status, out, err = cli(capsys, 'bag', tmp_path / 'in', tmp_path / 'out', '--criterion',
+                           criterion, '--primitive-topic', '/objects/primitive',
+                           '--marker-topic', '/objects/marker')
+    assert status == 0, err
+    assert 'planned 3, rejected 1' in out and 'InvalidShapeError: 1' in out
+    assert 'CUBE' in err and 'TRIANGLE_LIST' in err
+    written = read_bag(tmp_path / 'out')
+    cfg = config_from_parameters({'criterion': criterion}, base=config())
+    for rec in records[:3]:
+        poses = next(r for r in written if r.topic == rec.topic + '/grasp_contacts'
+                     and r.stamp == rec.stamp)
+        expected = node_outputs(rec, cfg)
+        assert expected.result.criterion == criterion
+        assert_same_poses(deserialize_message(poses.data, PoseArray), expected.poses)
+    assert not any(r.topic.startswith(POLYGON_TOPIC + '/') for r in written)
 
 
 @pytest.mark.parametrize('source,target', [('mcap', 'sqlite3'), ('sqlite3', 'mcap')])

@@ -36,7 +36,7 @@ from rclpy.qos import QoSProfile
 # ros_helpers sets ROS_DOMAIN_ID and localhost-only discovery on import, before any
 # rclpy.init of this module's fixtures.
 import ros_helpers
-from ros_helpers import (EXIT_TIMEOUT, header, planner_executable, Probe, Ros, SpunPlanner,
+from ros_helpers import (EXIT_TIMEOUT, header, planner_executable, Probe, SpunPlanner,
                          STARTUP_TIMEOUT, TIMEOUT, unique_namespace)
 from scipy.spatial.transform import Rotation
 import trimesh
@@ -52,13 +52,6 @@ def _polygon(rng, count=12):
     radii = rng.uniform(0.8, 1.2, count)
     pts = np.column_stack([radii * np.cos(angles), 0.6 * radii * np.sin(angles)])
     return pts.astype(np.float32).astype(np.float64)
-
-
-@pytest.fixture
-def ros():
-    env = Ros()
-    yield env
-    env.close()
 
 
 @pytest.fixture

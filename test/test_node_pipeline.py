@@ -35,11 +35,10 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
 from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data, QoSPolicyKind, QoSProfile
 from rclpy.serialization import serialize_message
 # ros_helpers sets ROS_DOMAIN_ID and localhost-only discovery on import.
-from ros_helpers import header, Ros, SpunPlanner, TIMEOUT
+from ros_helpers import header, TIMEOUT
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import PointCloud2, PointField
 from shape_msgs.msg import Mesh
@@ -52,30 +51,6 @@ RHOMBUS_TRIANGLES = np.array([[0, 1, 2], [0, 2, 3]])
 #: Every key the diagnostics document (grasp_planner_ros.ros.diagnostics).
 DIAGNOSTIC_KEYS = {'planned', 'rejected', 'failed', 'last plan ms', 'max plan ms',
                    'queue depth', 'queue drops', 'last 3-D certified', 'last error'}
-
-
-@pytest.fixture
-def ros():
-    env = Ros()
-    yield env
-    env.close()
-
-
-@pytest.fixture
-def start(ros):
-    """Give a function that starts a planner (solver, parameters): (node, probe), connected."""
-    started = []
-
-    def start_planner(solver=plan_grasp, **values):
-        spun = SpunPlanner(
-            ros, default_config=False, solver=solver,
-            parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
-        started.append(spun)
-        return spun.node, spun.probe
-
-    yield start_planner
-    for spun in started:
-        spun.close()
 
 
 def _sphere_points(rng, count, radius=0.05):

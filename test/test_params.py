@@ -287,4 +287,4 @@ def test_bag_tool_options_keep_their_old_names():
     assert {s.name for s in PARAMETERS if s.option} == {
         'fingers', 'friction_coefficient', 'force_norm', 'mesh_frame_id', 'max_vertices',
         'planarity_tolerance', 'publish_markers', 'marker_scale', 'cloud_outlier_filter',
-        'cloud_outlier_neighbours', 'cloud_outlier_std_ratio'}
+        'cloud_outlier_neighbours', 'cloud_outlier_std_ratio', 'criterion'}

@@ -15,8 +15,9 @@
 """
 Offline grasp planning over rosbag2 files: ``grasp-planner bag IN OUT``.
 
-Reads every ``shape_msgs/msg/Mesh``, ``geometry_msgs/msg/PolygonStamped`` and
-``sensor_msgs/msg/PointCloud2`` message of a bag (MCAP or sqlite3), plans its bytes with
+Reads every ``shape_msgs/msg/Mesh``, ``geometry_msgs/msg/PolygonStamped``,
+``sensor_msgs/msg/PointCloud2``, ``shape_msgs/msg/SolidPrimitive`` and
+``visualization_msgs/msg/Marker`` message of a bag (MCAP or sqlite3), plans its bytes with
 :func:`~grasp_planner_ros.ros.conversions.plan_from_bytes` (the parser and planner the live
 node runs) and writes a bag holding the input unchanged plus a ``PoseArray`` on
 ``<topic>/grasp_contacts``, a ``PoseStamped`` on ``<topic>/grasp_pose`` and a
@@ -48,9 +49,10 @@ from rosbags import interfaces, rosbag2
 from rosbags.typesys import get_typestore, Stores
 from std_msgs.msg import Header
 
-from .bagio import (BagError, CLOUD_TYPE, EXIT_INTERRUPTED, EXIT_OK, fail, MARKERS_TYPE,
-                    MESH_TYPE, messages, one_line, open_reader, POLYGON_TYPE, POSE_TYPE,
-                    POSES_TYPE, STORAGES, terminate_as_interrupt, warn_to_stderr)
+from .bagio import (BagError, CLOUD_TYPE, EXIT_INTERRUPTED, EXIT_OK, fail, MARKER_TYPE,
+                    MARKERS_TYPE, MESH_TYPE, messages, one_line, open_reader, POLYGON_TYPE,
+                    POSE_TYPE, POSES_TYPE, PRIMITIVE_TYPE, STORAGES, terminate_as_interrupt,
+                    warn_to_stderr)
 from .conversions import plan_from_bytes
 from .params import (add_parameter_options, config_from_options, config_from_parameters,
                      default_config, read_parameter_file)
@@ -79,7 +81,10 @@ BAG_VERSION = 8
 #: Seconds between progress bar redraws.
 PROGRESS_PERIOD_S = 0.1
 
-_PLANNABLE = (MESH_TYPE, POLYGON_TYPE, CLOUD_TYPE)
+_PLANNABLE = (MESH_TYPE, POLYGON_TYPE, CLOUD_TYPE, PRIMITIVE_TYPE, MARKER_TYPE)
+
+#: Plannable types without a header: stamped with the log time, in mesh_frame_id.
+_HEADERLESS = (MESH_TYPE, PRIMITIVE_TYPE)
 
 
 @dataclass(frozen=True)
@@ -92,7 +97,8 @@ class BagSummary:
     read : int
         Messages read from the input bag, all topics.
     plannable : int
-        Of these, Mesh, PolygonStamped and PointCloud2 messages on the selected topics.
+        Of these, Mesh, PolygonStamped, PointCloud2, SolidPrimitive and Marker messages on
+        the selected topics.
     planned : int
         Plannable messages that gave a grasp (a PoseArray, a PoseStamped and, with
         ``publish_markers``, a MarkerArray each).
@@ -191,8 +197,8 @@ def _plan_one(conn, stamp, data, config):
     Returns ``(output or None, reason, detail, seconds in plan_from_bytes)``.
     """
     header = None
-    if conn.msgtype == MESH_TYPE:
-        # A Mesh has no header: the configured frame, stamped with the log time.
+    if conn.msgtype in _HEADERLESS:
+        # A Mesh or SolidPrimitive has no header: the configured frame, the log time.
         header = Header(frame_id=config.mesh_frame_id,
                         stamp=Time(sec=stamp // 10**9, nanosec=stamp % 10**9))
     tick = time.perf_counter()
@@ -379,9 +385,10 @@ class _BagRun:
 
 
 def plan_bag(input_bag, output_bag, config=None, mesh_topics=None, polygon_topics=None,
-             storage=None, progress=False, warn=None, cloud_topics=None):
+             storage=None, progress=False, warn=None, cloud_topics=None,
+             primitive_topics=None, marker_topics=None):
     """
-    Plan every Mesh, PolygonStamped and PointCloud2 message of a bag; write the augmented bag.
+    Plan every shape message of a bag (the node's five input types); write the augmented bag.
 
     Parameters
     ----------
@@ -390,9 +397,11 @@ def plan_bag(input_bag, output_bag, config=None, mesh_topics=None, polygon_topic
         directory, which must not exist; its parent must.
     config : PlannerConfig, optional
         Planner settings; the node's defaults when omitted.
-    mesh_topics, polygon_topics, cloud_topics : sequence of str, optional
-        Topics to plan.  When all are empty every topic of the three types is planned;
-        otherwise only the named ones (each checked to exist with the right type).
+    mesh_topics, polygon_topics, cloud_topics, primitive_topics, marker_topics : \
+            sequence of str, optional
+        Topics to plan (Mesh, PolygonStamped, PointCloud2, SolidPrimitive, Marker).  When
+        all are empty every topic of the five types is planned; otherwise only the named
+        ones (each checked to exist with the right type).
     storage : {'mcap', 'sqlite3'}, optional
         Output storage; the input's when omitted.
     progress : bool
@@ -420,7 +429,9 @@ def plan_bag(input_bag, output_bag, config=None, mesh_topics=None, polygon_topic
     reader, in_storage = open_reader(input_bag)
     try:
         topics = _plan_topics(reader, {MESH_TYPE: mesh_topics, POLYGON_TYPE: polygon_topics,
-                                       CLOUD_TYPE: cloud_topics})
+                                       CLOUD_TYPE: cloud_topics,
+                                       PRIMITIVE_TYPE: primitive_topics,
+                                       MARKER_TYPE: marker_topics})
         run = _BagRun(reader, input_bag, topics, config, warn or warn_to_stderr)
         bar = _Progress(run.total, sys.stderr, progress)
         out_storage = storage or in_storage
@@ -460,21 +471,26 @@ def build_parser(prog='grasp-planner bag'):
     """Return the parser of ``grasp-planner bag``; planner options come from the schema."""
     parser = argparse.ArgumentParser(
         prog=prog,
-        description='Plan every shape_msgs/msg/Mesh, geometry_msgs/msg/PolygonStamped and '
-                    'sensor_msgs/msg/PointCloud2 message of a rosbag2 bag (MCAP or sqlite3) '
-                    'and write a bag holding the input plus PoseArray <topic>/grasp_contacts,'
-                    ' PoseStamped <topic>/grasp_pose and MarkerArray <topic>/grasp_markers '
-                    'at the same log times.')
+        description='Plan every shape_msgs/msg/Mesh, geometry_msgs/msg/PolygonStamped, '
+                    'sensor_msgs/msg/PointCloud2, shape_msgs/msg/SolidPrimitive and '
+                    'visualization_msgs/msg/Marker (TRIANGLE_LIST) message of a rosbag2 bag '
+                    '(MCAP or sqlite3) and write a bag holding the input plus PoseArray '
+                    '<topic>/grasp_contacts, PoseStamped <topic>/grasp_pose and MarkerArray '
+                    '<topic>/grasp_markers at the same log times.')
     parser.add_argument('input_bag', metavar='INPUT_BAG', help='input bag directory or file')
     parser.add_argument('output_bag', metavar='OUTPUT_BAG', help='output bag directory (new)')
     parser.add_argument('--mesh-topic', action='append', metavar='T',
                         help='plan this Mesh topic (repeatable); naming any topic plans only '
-                             'the named ones (default: every Mesh, PolygonStamped and '
-                             'PointCloud2 topic)')
+                             'the named ones (default: every topic of the five input '
+                             'types)')
     parser.add_argument('--polygon-topic', action='append', metavar='T',
                         help='plan this PolygonStamped topic (repeatable)')
     parser.add_argument('--cloud-topic', action='append', metavar='T',
                         help='plan this PointCloud2 topic (repeatable)')
+    parser.add_argument('--primitive-topic', action='append', metavar='T',
+                        help='plan this SolidPrimitive topic (repeatable)')
+    parser.add_argument('--marker-topic', action='append', metavar='T',
+                        help='plan this Marker (TRIANGLE_LIST) topic (repeatable)')
     parser.add_argument('--params-file', metavar='FILE',
                         help='a parameter file of the grasp_planner node; its values apply '
                              'before the planner options')
@@ -494,7 +510,9 @@ def main(argv=None, prog='grasp-planner bag'):
         with terminate_as_interrupt():
             summary = plan_bag(args.input_bag, args.output_bag, config=config,
                                mesh_topics=args.mesh_topic, polygon_topics=args.polygon_topic,
-                               cloud_topics=args.cloud_topic, storage=args.storage,
+                               cloud_topics=args.cloud_topic,
+                               primitive_topics=args.primitive_topic,
+                               marker_topics=args.marker_topic, storage=args.storage,
                                progress=progress)
     except GraspPlanningError as exc:
         return fail(exc)

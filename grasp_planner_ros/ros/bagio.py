@@ -30,7 +30,7 @@ import threading
 from rosbags import rosbag2
 import yaml
 
-from .cdr import CLOUD_TYPE, MESH_TYPE, POLYGON_TYPE
+from .cdr import CLOUD_TYPE, MARKER_TYPE, MESH_TYPE, POLYGON_TYPE, PRIMITIVE_TYPE
 from ..core.errors import ShapeLoadError
 
 __all__ = [
@@ -38,6 +38,8 @@ __all__ = [
     'MESH_TYPE',
     'POLYGON_TYPE',
     'CLOUD_TYPE',
+    'PRIMITIVE_TYPE',
+    'MARKER_TYPE',
     'POSE_TYPE',
     'POSES_TYPE',
     'MARKERS_TYPE',

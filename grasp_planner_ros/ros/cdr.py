@@ -108,6 +108,10 @@ __all__ = [
 MESH_TYPE = 'shape_msgs/msg/Mesh'
 POLYGON_TYPE = 'geometry_msgs/msg/PolygonStamped'
 CLOUD_TYPE = 'sensor_msgs/msg/PointCloud2'
+#: Inputs deserialized by rclpy rather than parsed here (small, or a list of points):
+#: :func:`~grasp_planner_ros.ros.conversions.plan_from_bytes` handles them.
+PRIMITIVE_TYPE = 'shape_msgs/msg/SolidPrimitive'
+MARKER_TYPE = 'visualization_msgs/msg/Marker'
 
 _ENCAPSULATIONS = {b'\x00\x01': '<', b'\x00\x00': '>'}
 _DATATYPES = {1: 'INT8', 2: 'UINT8', 3: 'INT16', 4: 'UINT16', 5: 'INT32', 6: 'UINT32',

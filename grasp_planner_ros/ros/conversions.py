@@ -40,18 +40,23 @@ from typing import Optional
 
 from geometry_msgs.msg import Point, Point32, PolygonStamped, PoseArray, PoseStamped
 import numpy as np
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2, PointField
-from shape_msgs.msg import Mesh, MeshTriangle
+from shape_msgs.msg import Mesh, MeshTriangle, SolidPrimitive
 from std_msgs.msg import Header
+from visualization_msgs.msg import Marker
 
 from . import cdr
 from .markers import copy_header, grasp_markers
+from .objects import marker_points, primitive_from_msg
 from .params import PlannerConfig
 from .poses import finger_frame, hand_pose, pose_from_frame
-from ..core.errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
+from ..core.errors import (DegenerateShapeError, first_line, InvalidParameterError,
+                           InvalidShapeError, MalformedMessageError)
 from ..core.outliers import remove_outliers
 from ..core.planner import plan_grasp
 from ..core.pose import plane_axes, plane_normal, principal_axes
+from ..core.primitives import Primitive
 from ..core.result import frozen_array, GraspResult
 from ..core.tolerances import REL_FLOAT32
 from ..core.validation import as_point_array
@@ -253,16 +258,18 @@ def plan_from_bytes(msgtype, data, config, header=None, solver=plan_grasp):
     Parameters
     ----------
     msgtype : str
-        ``'shape_msgs/msg/Mesh'``, ``'geometry_msgs/msg/PolygonStamped'`` or
-        ``'sensor_msgs/msg/PointCloud2'``.
+        ``'shape_msgs/msg/Mesh'``, ``'geometry_msgs/msg/PolygonStamped'``,
+        ``'sensor_msgs/msg/PointCloud2'`` (parsed by :mod:`.cdr`),
+        ``'shape_msgs/msg/SolidPrimitive'`` or ``'visualization_msgs/msg/Marker'``
+        (deserialized by rclpy).
     data : bytes
         The message's CDR bytes, encapsulation header included.
     config : PlannerConfig
         Planner settings.
     header : std_msgs.msg.Header, optional
-        Frame and stamp of the outputs: required in spirit for a Mesh, which has none (a
-        frame of ``config.mesh_frame_id`` and a zero stamp when omitted); the message's
-        own header for the others when omitted.
+        Frame and stamp of the outputs: required in spirit for a Mesh or a SolidPrimitive,
+        which have none (a frame of ``config.mesh_frame_id`` and a zero stamp when
+        omitted); the message's own header for the others when omitted.
     solver : callable
         :func:`~grasp_planner_ros.plan_grasp` or a stand-in with its signature.
 
@@ -290,17 +297,35 @@ def plan_from_bytes(msgtype, data, config, header=None, solver=plan_grasp):
         cloud = cdr.parse_cloud(data)
         return plan_cloud_points(cdr.cloud_points(cloud),
                                  cloud.header if header is None else header, config, solver)
+    if msgtype in _DESERIALIZED:
+        return plan_from_message(_deserialize(msgtype, data), config, header, solver)
     raise InvalidParameterError(f'cannot plan messages of type {msgtype!r}')
+
+
+#: Input types rclpy deserializes: type name -> message class.
+_DESERIALIZED = {cdr.PRIMITIVE_TYPE: SolidPrimitive, cdr.MARKER_TYPE: Marker}
+
+
+def _deserialize(msgtype, data):
+    """Return the rclpy message of serialized *data*, or raise MalformedMessageError."""
+    try:
+        return deserialize_message(bytes(data), _DESERIALIZED[msgtype])
+    except Exception as exc:  # noqa: B902 - rclpy raises plain exceptions of several kinds
+        raise MalformedMessageError(
+            f'{msgtype}: cannot deserialize: {first_line(exc)}') from None
 
 
 def plan_from_message(msg, config, header=None, solver=plan_grasp):
     """
-    Plan the optimum grasp of a ``Mesh``, ``PolygonStamped`` or ``PointCloud2`` message.
+    Plan the optimum grasp of a shape message.
 
     Parameters
     ----------
-    msg : shape_msgs.msg.Mesh, geometry_msgs.msg.PolygonStamped or sensor_msgs.msg.PointCloud2
-        The shape, in the frame of *header*.  Polygon points may lie in any plane.
+    msg : Mesh, PolygonStamped, PointCloud2, SolidPrimitive or Marker
+        The shape, in the frame of *header*.  Polygon points may lie in any plane.  A
+        SolidPrimitive is centred at its frame's origin (shape_msgs' convention); a Marker
+        must be a TRIANGLE_LIST, its points taken through its scale and pose
+        (:func:`~grasp_planner_ros.ros.objects.marker_points`), in its header's frame.
     config : PlannerConfig
         Planner settings.
     header : std_msgs.msg.Header, optional
@@ -317,11 +342,12 @@ def plan_from_message(msg, config, header=None, solver=plan_grasp):
     InvalidShapeError
         Empty mesh or cloud, NaN or infinite coordinates, triangle index out of range,
         non-planar polygon, more vertices than ``config.max_vertices``, a cloud without
-        float x, y, z fields.
+        float x, y, z fields, a primitive with bad dimensions or of an unknown type, a
+        marker of another type than TRIANGLE_LIST.
     DegenerateShapeError
         Fewer than three points, coincident or collinear polygon, a tiny solid.
     InvalidParameterError
-        The message is none of the three types, the config is not a PlannerConfig, or two
+        The message is none of the five types, the config is not a PlannerConfig, or two
         fingers asked of a solid.
 
     """
@@ -338,9 +364,17 @@ def plan_from_message(msg, config, header=None, solver=plan_grasp):
     if isinstance(msg, PointCloud2):
         return plan_cloud_points(points_from_cloud(msg),
                                  msg.header if header is None else header, config, solver)
+    if isinstance(msg, SolidPrimitive):
+        return plan_from_shape(primitive_from_msg(msg), config, _mesh_header(header, config),
+                               solver)
+    if isinstance(msg, Marker):
+        points = marker_points(msg)
+        _check_size(points.shape[0], 'marker', config)
+        return plan_from_shape(points, config, msg.header if header is None else header,
+                               solver)
     raise InvalidParameterError(
-        'expected a shape_msgs/Mesh, geometry_msgs/PolygonStamped or sensor_msgs/PointCloud2,'
-        f' got {type(msg).__name__}')
+        'expected a shape_msgs/Mesh, geometry_msgs/PolygonStamped, sensor_msgs/PointCloud2,'
+        f' shape_msgs/SolidPrimitive or visualization_msgs/Marker, got {type(msg).__name__}')
 
 
 def plan_polygon_points(points, header, config, solver=plan_grasp):
@@ -353,8 +387,13 @@ def plan_polygon_points(points, header, config, solver=plan_grasp):
     _check_size(points.shape[0], 'polygon', config)
     points = as_point_array(points, dims=(3,), name='polygon')
     origin, axes, pts2 = _polygon_plane(points, config.planarity_tolerance)
-    planar = solver(pts2, fingers=config.fingers, friction=config.friction, norm=config.norm)
+    planar = _solve(solver, pts2, config)
     return _output_planar(planar, origin, axes, copy_header(header), config)
+
+
+def _solve(solver, shape, config):
+    return solver(shape, fingers=config.fingers, friction=config.friction, norm=config.norm,
+                  criterion=config.criterion)
 
 
 def plan_mesh_arrays(vertices, triangles, header, config, solver=plan_grasp):
@@ -419,8 +458,9 @@ def plan_from_shape(shape, config, header, solver=plan_grasp):
 
     Parameters
     ----------
-    shape : (n, 2) array, (n, 3) array or trimesh.Trimesh
-        A polygon in the xy-plane of *header*, a point set or a mesh, header frame.
+    shape : (n, 2) array, (n, 3) array, trimesh.Trimesh or Primitive
+        A polygon in the xy-plane of *header*, a point set, a mesh or a solid primitive,
+        header frame.
     config : PlannerConfig
         Planner settings.
     header : std_msgs.msg.Header
@@ -436,10 +476,9 @@ def plan_from_shape(shape, config, header, solver=plan_grasp):
     """
     if hasattr(shape, 'vertices') and hasattr(shape, 'faces'):
         _check_size(len(shape.vertices), 'mesh', config)
-    else:
+    elif not isinstance(shape, Primitive):
         _check_size(len(shape), 'shape', config)
-    result = solver(shape, fingers=config.fingers, friction=config.friction,
-                    norm=config.norm)
+    result = _solve(solver, shape, config)
     if result.dimension == 2:
         return _output_planar(result, np.zeros(3), np.eye(3), copy_header(header), config)
     return output_from_result(result, copy_header(header), config)

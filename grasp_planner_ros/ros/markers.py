@@ -17,7 +17,8 @@ RViz markers of a grasp: ``visualization_msgs/MarkerArray`` building, nothing el
 
 One array per grasp, in namespace ``grasp``: DELETEALL first (so RViz drops the previous
 set), an arrow per finger ending at its contact along the push direction (ids 0..k-1), the
-chord or the outer triangle, the center of grip and a text with the category and Q1, Q2.
+chord or the outer triangle (the contact triangle for the 'inscribed' criterion), the center
+of grip and a text with the category, Q1, Q2 and q_inplane.
 """
 
 import math
@@ -89,15 +90,25 @@ def grasp_markers(result, contacts, rotations, center, grip_normal, header, scal
     text = _marker(header, Marker.TEXT_VIEW_FACING, _ID_TEXT, _WHITE)
     text.pose.position = _point(center + _TEXT_LIFT * size * grip_normal)
     text.scale.z = _TEXT_HEIGHT * size
-    text.text = f'{result.category}  Q1={result.q1:.4g}  Q2={result.q2:.4g}'
+    text.text = _label(result)
     items.append(text)
     return MarkerArray(markers=items)
+
+
+def _label(result):
+    """Return the text marker's words: category, Q1, Q2 and (three fingers) q_inplane."""
+    words = f'{result.category}  Q1={result.q1:.4g}  Q2={result.q2:.4g}'
+    if result.q_inplane is not None:
+        words += f'  Qin={result.q_inplane:.4g}'
+    if result.criterion == 'inscribed':
+        words += '  (inscribed)'
+    return words
 
 
 def _marker_size(result, scale):
     if scale > 0.0:
         return scale
-    span = result.chord_length if result.fingers == 2 else result.outer_side
+    span = result.opening
     span = float(span) if span and math.isfinite(span) and span > 0.0 else 1.0
     return _AUTO_SCALE * span
 
@@ -111,13 +122,20 @@ def _arrow(header, ident, contact, rotation, size):
 
 
 def _outline(header, result, contacts, rotations, center, size):
-    """Return the chord (two fingers) or the closed outer triangle (three): a line strip."""
+    """
+    Return the grasp's shape as a line strip.
+
+    The chord (two fingers), the closed outer triangle (three, 'circumscribed') or the
+    contact triangle itself (three, 'inscribed').
+    """
     shape = _marker(header, Marker.LINE_STRIP, _ID_SHAPE, _GREEN)
     shape.scale.x = _LINE_WIDTH * size
     if result.fingers == 2:
         shape.points = [_point(contacts[0]), _point(contacts[1])]
         return shape
-    corners = _outer_triangle(contacts, rotations, center)
+    corners = None
+    if result.criterion != 'inscribed':
+        corners = _outer_triangle(contacts, rotations, center)
     corners = contacts if corners is None else corners
     shape.points = [_point(p) for p in corners] + [_point(corners[0])]
     return shape

@@ -18,9 +18,12 @@ The ``grasp_planner`` rclpy node: shapes in, contact poses, a hand pose and mark
 Topics (relative names, so remapping and namespaces work):
 
 - subscribes ``object_mesh`` (shape_msgs/Mesh, frame from ``mesh_frame_id``),
-  ``object_polygon`` (geometry_msgs/PolygonStamped, points in any plane of its frame) and
-  ``object_cloud`` (sensor_msgs/PointCloud2, float x, y, z fields), all ``raw=True``: the
-  worker parses the serialized bytes itself (:mod:`~grasp_planner_ros.ros.cdr`);
+  ``object_polygon`` (geometry_msgs/PolygonStamped, points in any plane of its frame),
+  ``object_cloud`` (sensor_msgs/PointCloud2, float x, y, z fields), ``object_primitive``
+  (shape_msgs/SolidPrimitive, centred at the origin of ``mesh_frame_id``) and
+  ``object_marker`` (visualization_msgs/Marker of type TRIANGLE_LIST, in its header's
+  frame), all ``raw=True``: the worker parses or deserializes the bytes itself
+  (:mod:`~grasp_planner_ros.ros.cdr`, :func:`~grasp_planner_ros.ros.conversions.plan_from_bytes`);
 - publishes ``grasp_contacts`` (geometry_msgs/PoseArray), ``grasp_pose``
   (geometry_msgs/PoseStamped) and ``grasp_markers`` (visualization_msgs/MarkerArray),
   latched, and ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) at 1 Hz;
@@ -54,10 +57,10 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_policy_name_from_kin
                        ReliabilityPolicy)
 from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
-from shape_msgs.msg import Mesh
+from shape_msgs.msg import Mesh, SolidPrimitive
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 from . import cdr
 from .conversions import plan_from_bytes, plan_from_shape
@@ -78,7 +81,12 @@ NODE_NAME = 'grasp_planner'
 #: The input topics: (relative name, message class, type name).
 INPUTS = (('object_mesh', Mesh, cdr.MESH_TYPE),
           ('object_polygon', PolygonStamped, cdr.POLYGON_TYPE),
-          ('object_cloud', PointCloud2, cdr.CLOUD_TYPE))
+          ('object_cloud', PointCloud2, cdr.CLOUD_TYPE),
+          ('object_primitive', SolidPrimitive, cdr.PRIMITIVE_TYPE),
+          ('object_marker', Marker, cdr.MARKER_TYPE))
+
+#: Inputs without a header: stamped on receipt, in ``mesh_frame_id``.
+_HEADERLESS = (cdr.MESH_TYPE, cdr.PRIMITIVE_TYPE)
 
 #: Results are state, not a stream: RELIABLE + TRANSIENT_LOCAL with depth 1 latches the
 #: latest grasp, so a late subscriber (RViz, the next pipeline step) gets it on connect.
@@ -294,8 +302,9 @@ class GraspPlannerNode(Node):
     # -- inputs ----------------------------------------------------------------------------
 
     def _on_input(self, topic, msgtype, data):
-        # A Mesh has no header: stamp it with the receive time, in mesh_frame_id.
-        stamp = self.get_clock().now().to_msg() if msgtype == cdr.MESH_TYPE else None
+        # A Mesh or a SolidPrimitive has no header: stamp it with the receive time, in
+        # mesh_frame_id.
+        stamp = self.get_clock().now().to_msg() if msgtype in _HEADERLESS else None
         job = (topic, msgtype, data, stamp)
         with self._lock:
             self._latest = job

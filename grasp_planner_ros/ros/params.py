@@ -47,9 +47,9 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from ..core.errors import InvalidParameterError
 from ..core.outliers import DEFAULT_NEIGHBOURS, DEFAULT_STD_RATIO
 from ..core.tolerances import REL_PLANARITY
-from ..core.validation import (check_fingers, check_friction, check_neighbours, check_norm,
-                               check_std_ratio, FINGER_COUNTS, MAX_NEIGHBOURS, MIN_FRICTION,
-                               NORMS)
+from ..core.validation import (check_criterion, check_fingers, check_friction,
+                               check_neighbours, check_norm, check_std_ratio, CRITERIA,
+                               FINGER_COUNTS, MAX_NEIGHBOURS, MIN_FRICTION, NORMS)
 
 __all__ = [
     'PACKAGE_NAME',
@@ -263,7 +263,7 @@ PARAMETERS = (
         'fingers', int, 3, field='fingers', choices=FINGER_COUNTS, rule=check_fingers,
         option=True,
         description='Number of fingers: 2 (maximum chord, planar shapes only) or 3 '
-                    '(circumscribing equilateral triangle or prism).'),
+                    '(equilateral triangle or prism, by criterion).'),
     ParameterSpec(
         'friction_coefficient', float, 0.5, field='friction', minimum=MIN_FRICTION,
         rule=check_friction, rule_text='finite', option=True, aliases=('--friction',),
@@ -272,13 +272,21 @@ PARAMETERS = (
     ParameterSpec(
         'force_norm', str, 'l1', field='norm', choices=NORMS, rule=check_norm,
         rule_text='case-insensitive', option=True, aliases=('--norm',),
-        description="Finger-force norm of Q1 and Q2: 'l1' (sum of normal forces) or "
-                    "'linf' (largest normal force)."),
+        description="Finger-force norm of Q1, Q2 and q_inplane: 'l1' (sum of normal "
+                    "forces) or 'linf' (largest normal force)."),
+    ParameterSpec(
+        'criterion', str, 'circumscribed', field='criterion', choices=CRITERIA,
+        rule=check_criterion, rule_text="case-insensitive; 'inscribed' needs fingers 3",
+        option=True,
+        description="Optimality criterion: 'circumscribed' (Criterion 1: maximum chord, "
+                    "circumscribing equilateral triangle or prism) or 'inscribed' (section "
+                    '5.1, three fingers: largest inscribed equilateral triangle or prism, '
+                    'best against moments within the grip plane).'),
     ParameterSpec(
         'mesh_frame_id', str, 'base_link', field='mesh_frame_id', rule=_check_frame_id,
         rule_text='non-empty, no surrounding spaces', option=True, metavar='FRAME',
-        description='Frame id stamped on results for shape_msgs/Mesh inputs, which have '
-                    'no header.'),
+        description='Frame id stamped on results for shape_msgs/Mesh and '
+                    'shape_msgs/SolidPrimitive inputs, which have no header.'),
     ParameterSpec(
         'mesh_file', str, '', field='mesh_file',
         description="Mesh or shape file (or 'builtin:NAME') planned by ~/plan and on "
@@ -352,6 +360,10 @@ def _validate_config(config):
         if spec.field:
             value = spec.validate(getattr(config, spec.field), exact=False)
             object.__setattr__(config, spec.field, value)
+    try:
+        check_criterion(config.criterion, config.fingers)
+    except InvalidParameterError as exc:
+        raise SCHEMA['criterion']._rejected(config.criterion, str(exc)) from None
 
 
 def _config_docstring():
