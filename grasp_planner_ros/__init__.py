@@ -18,16 +18,19 @@ Provably optimum force-closure grasps after Mirtich and Canny.
 Two subpackages: :mod:`grasp_planner_ros.core`, the ROS-free solver (numpy, scipy, trimesh
 and compiled kernels), and :mod:`grasp_planner_ros.ros`, the rclpy node, message conversions,
 parameter schema and bag tools.  Importing this package loads no ROS module.  The one public
-entry point is :func:`plan_grasp`.
+entry point is :func:`plan_grasp`; :func:`make_primitive` describes a solid primitive for it.
 """
 
 from .core.errors import (DegenerateShapeError, GraspPlanningError, InvalidParameterError,
                           InvalidShapeError, MalformedMessageError, ShapeLoadError)
 from .core.planner import plan_grasp
+from .core.primitives import make_primitive, Primitive
 from .core.result import GraspResult
 
 __all__ = [
     'plan_grasp',
+    'make_primitive',
+    'Primitive',
     'GraspResult',
     'GraspPlanningError',
     'InvalidShapeError',
