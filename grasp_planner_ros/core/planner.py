@@ -24,6 +24,7 @@ from . import planar
 from .errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
 from .hull import hull_vertices
 from .pose import plane_axes, plane_normal, principal_axes
+from .primitives import plan_primitive, Primitive
 from .quality import evaluate_grasp, q1_category_guaranteed
 from .result import frozen_array, GraspResult
 from .tolerances import OFFSET_ROUNDING_ULPS, REL_DEGENERATE, REL_PLANARITY
@@ -72,8 +73,8 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscrib
         (:class:`~grasp_planner_ros.core.primitives.Primitive`, in its own frame).  Any
         units and frame; the result is in the same units and frame.
     fingers : int
-        2 (maximum chord, planar shapes only) or 3 (maximum circumscribing equilateral
-        triangle in 2-D, prism in 3-D).
+        2 (maximum chord, planar shapes only) or 3 (the equilateral triangle in 2-D, prism
+        in 3-D, circumscribing or inscribed by *criterion*).
     friction : float
         Coulomb friction coefficient mu >= 0 (dimensionless).
     norm : str
@@ -106,8 +107,7 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscrib
     mu = check_friction(friction)
     norm = check_norm(norm)
     criterion = check_criterion(criterion, fingers)
-    if _is_primitive(shape):
-        from .primitives import plan_primitive
+    if isinstance(shape, Primitive):
         return plan_primitive(shape, fingers, mu, norm, criterion)
     points = _as_points(shape)
     dimension = points.shape[1]
@@ -124,11 +124,6 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscrib
 
         return _finish(2, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
     return _plan_spatial(local, centre, fingers, mu, norm, criterion, start)
-
-
-def _is_primitive(shape):
-    from .primitives import Primitive
-    return isinstance(shape, Primitive)
 
 
 def _offset_noise(centre, local):
