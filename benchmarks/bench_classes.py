@@ -15,6 +15,10 @@
 """
 Benchmark the whole 3-D plan on generated shape classes against scipy's hull (issue 12).
 
+The two smallest sizes of each class also time section 5.1's inscribed plan against the
+hull and the brute-force oracle of ``test/prism_inscribed_oracles.py`` (see
+``_bench_rows.inscribed_cells``).
+
 Run ``.venv/bin/python benchmarks/bench_classes.py [--out PATH] [--match TEXT]``; prints a
 Markdown table and writes it to ``docs/bench_classes.md`` (or ``--out``).  The rows are
 :func:`grasp_planner_ros.core.solids.shape_classes`.  The package benchmarked is the one
@@ -27,10 +31,11 @@ import datetime
 import importlib.util
 import os
 from pathlib import Path
-import subprocess
 import time
 
-from _bench_rows import interleaved_ms, load_text, machine_text
+from _bench_rows import (commit_text, INSCRIBED_CELLS, inscribed_cells, INSCRIBED_HEADER,
+                         inscribed_note, interleaved_ms, load_text, machine_text,
+                         oracle_cost_model)
 import grasp_planner_ros
 from grasp_planner_ros import plan_grasp
 import numpy as np
@@ -57,6 +62,8 @@ TARGET = 3.0                # plan at most this many times the hull
 ROW_BUDGET_S = 4.0          # timed seconds per row, about, before the repeats are capped
 MAX_REPEATS = 21
 MIN_REPEATS = 3
+#: Sizes of each class (smallest first) that get the inscribed columns.
+INSCRIBED_SIZES = 2
 
 
 def _plan(pts):
@@ -76,8 +83,12 @@ def _one_thread_plan(pts):
             os.environ[spatial.THREADS_ENV] = saved
 
 
-def _row(name, size, pts, max_repeats):
-    """Return (Markdown row, plan/hull, gap) of one shape, after one untimed call of each."""
+def _row(name, size, pts, max_repeats, inscribed):
+    """
+    Return (Markdown row, plan/hull, gap) of one shape, after one untimed call of each.
+
+    With *inscribed* the row also gets the inscribed columns, else empty cells.
+    """
     hull = ConvexHull(pts)
     hv = pts[hull.vertices]
     t = time.perf_counter()
@@ -95,26 +106,24 @@ def _row(name, size, pts, max_repeats):
          lambda: spatial.max_circumscribing_prism(hv, distinct=True, spare_bytes=pts.nbytes),
          lambda: _plan(pts), lambda: _one_thread_plan(pts)), repeats)
     ratio = plan_ms / hull_ms
+    cells = (inscribed_cells(plan_grasp, pts, hv, hull_ms) if inscribed
+             else [''] * INSCRIBED_CELLS)
     line = (f'| {name} | {size} | {len(pts)} | {len(hv)} | {hull_ms:.2f} | {solve_ms:.2f} | '
             f'{plan_ms:.2f} | {sol.search} | {ratio:.2f} | {plan1_ms / hull_ms:.2f} | '
-            f'{gap:.1e} | {repeats} |')
+            f'{gap:.1e} | {repeats} | ' + ' | '.join(cells) + ' |')
     return line, ratio, gap
+
+
+def _family(name, size):
+    """Return the class of a row across its sizes: a mesh's name without its sections."""
+    return name.rsplit(' ', 1)[0] if size.endswith('sections') else name
 
 
 def _source():
     """Return where the benchmarked package lives, with its git commit when it has one."""
     where = Path(grasp_planner_ros.__file__).resolve().parents[1]
-    try:
-        commit = subprocess.run(['git', '-C', str(where), 'rev-parse', '--short', 'HEAD'],
-                                capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(['git', '-C', str(where), 'status', '--porcelain', '-uno'],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        commit, dirty = '', ''
     # The checkout's folder name only: a table must not name a path of one machine.
-    if commit:
-        return f'`{where.name}` at {commit}' + (' with uncommitted changes' if dirty else '')
-    return f'`{where.name}`'
+    return f'`{where.name}` at {commit_text(where)}'
 
 
 def main(argv=None):
@@ -127,13 +136,16 @@ def main(argv=None):
     t0 = time.perf_counter()
     spatial.max_circumscribing_prism(np.eye(4)[:, :3] + 0.1)   # first call (imports): untimed
     first_s = time.perf_counter() - t0
+    start_load = load_text()
+    plan_grasp(np.eye(4)[:, :3] + 0.1, criterion='inscribed')   # likewise, untimed
+    oracle_cost_model()                       # fitted once, before the rows
     today = datetime.date.today().isoformat()
     lines = [
         '# 3-D plan on generated shape classes (issue 12)',
         '',
         f'{today}; {machine_text()}; package {_source()};',
         f'numpy {np.__version__}; first solve (imports) {first_s:.1f} s, untimed; load average at'
-        f' the start {load_text()} (other work on the machine slows both columns alike).',
+        f' the start {start_load} (other work on the machine slows both columns alike).',
         '',
         "Columns: class and size (points, or the mesh's sections) from",
         '`grasp_planner_ros.core.solids.shape_classes()`; n = points; hull vertices = scipy',
@@ -148,16 +160,26 @@ def main(argv=None):
         f'rounding slack, {REL_BOUND_ROUNDING:.0e}; larger means the work budget stopped the',
         'search); repeats = timed repeats (fewer for slow rows).',
         '',
+    ] + inscribed_note() + [
+        '',
+        f'The inscribed columns are run on the {INSCRIBED_SIZES} smallest sizes of each class',
+        '(1e3 and 1e4 points; 16 and 64 sections; every single-size row) only: the',
+        'inscribed plan takes seconds to minutes per row, and the whole run is kept near 20',
+        'minutes; the other rows leave them empty.',
+        '',
         '| class | size | n | hull vertices | ConvexHull ms | solver ms | plan ms | search |'
-        ' plan/hull | plan/hull (1 thread) | gap | repeats |',
-        '|---|---|---|---|---|---|---|---|---|---|---|---|',
+        ' plan/hull | plan/hull (1 thread) | gap | repeats |' + INSCRIBED_HEADER,
+        '|---|---|---|---|---|---|---|---|---|---|---|---|' + '---|' * INSCRIBED_CELLS,
     ]
     print('\n'.join(lines), flush=True)
-    rows, slow, open_gap = [], [], []
+    rows, slow, open_gap, seen = [], [], [], {}
     for name, size, pts in solids.shape_classes():
         if args.match not in name:
             continue
-        line, ratio, gap = _row(name, size, pts, args.max_repeats)
+        family = _family(name, size)
+        seen[family] = seen.get(family, 0) + 1
+        line, ratio, gap = _row(name, size, pts, args.max_repeats,
+                                seen[family] <= INSCRIBED_SIZES)
         rows.append(line)
         print(line, flush=True)
         if ratio > TARGET:
@@ -166,6 +188,10 @@ def main(argv=None):
             open_gap.append(f'- {name}, {size}: gap {gap:.1e}')
     tail = ['', f'Rows over {TARGET:g}x the hull: {len(slow)} of {len(rows)}.', ''] + slow
     tail += ['', f'Rows not certified at the rounding slack: {len(open_gap)}.', ''] + open_gap
+    below = [row.split(' | ')[0][2:] + ', ' + row.split(' | ')[1] for row in rows
+             if '**NO**' in row]
+    tail += ['', "Inscribed rows whose side is below the oracle's best: "
+             f'{len(below)}{": " if below else "."}' + '; '.join(below)]
     tail += ['', f'Whole run {time.perf_counter() - t0:.0f} s; '
              f'load average at the end {load_text()}.']
     print('\n'.join(tail), flush=True)

@@ -15,17 +15,22 @@
 """
 Benchmark the exact 3-D prism solver against scipy's hull and the O(h^3) enumeration.
 
-Run ``.venv/bin/python benchmarks/bench_spatial.py``; prints a Markdown table and writes it to
+The same rows time section 5.1's inscribed plan against the hull and the brute-force oracle
+of ``test/prism_inscribed_oracles.py`` (see ``_bench_rows.inscribed_cells``).  Run
+``.venv/bin/python benchmarks/bench_spatial.py``; prints a Markdown table and writes it to
 ``docs/bench_spatial.md``.
 """
 
+import datetime
 import os
 from pathlib import Path
 import sys
 import time
 import tracemalloc
 
-from _bench_rows import interleaved_ms
+from _bench_rows import (commit_text, INSCRIBED_CELLS, inscribed_cells, INSCRIBED_HEADER,
+                         inscribed_note, interleaved_ms, load_text, machine_text,
+                         oracle_cost_model)
 import numpy as np
 from scipy.spatial import ConvexHull
 import trimesh
@@ -43,6 +48,12 @@ except ImportError:                       # planner not there yet: hull + solver
 MESH_DIR = ROOT.parent / 'shared' / 'meshes'
 ENUM_CAP_S = 20.0           # run the enumeration in full only below this estimate
 SIZES = (1000, 10000, 100000, 1000000)
+#: Hulls above this many vertices get no inscribed columns (the 1e5-point sphere, all on
+#: its hull, already takes minutes).
+INSCRIBED_MAX_HULL = 100000
+#: The oracle runs in full below this estimate (seconds): the Gaussian blobs' 59 and 77
+#: vertex hulls too.
+ORACLE_RUN_S = 150.0
 
 
 def _plan(pts):
@@ -102,18 +113,31 @@ def _row(name, pts, repeats):
     tracemalloc.stop()
     gap = (sol.upper_bound - sol.outer_side) / sol.outer_side
     enum_txt = f'{enum_ms:.4g}' + (' (est.)' if est else '')
+    if plan_grasp is None or len(hv) > INSCRIBED_MAX_HULL:
+        inscribed = ['not run'] + [''] * (INSCRIBED_CELLS - 1)
+    else:
+        inscribed = inscribed_cells(plan_grasp, pts, hv, hull_ms, run_s=ORACLE_RUN_S)
     return (f'| {name} | {len(pts)} | {len(hv)} | {hull_ms:.2f} | {sol.search} | {threads} | '
             f'{solve_ms:.2f} | '
             f'{plan_ms:.2f} | {plan_ms / hull_ms:.2f} | {plan1_ms / hull_ms:.2f} | {enum_txt} | '
-            f'{enum_ms / solve_ms:.3g} | {peak / pts.nbytes:.2f} | {gap:.1e} |')
+            f'{enum_ms / solve_ms:.3g} | {peak / pts.nbytes:.2f} | {gap:.1e} | '
+            + ' | '.join(inscribed) + ' |')
 
 
 def main():
     """Print the benchmark table and write it to docs/bench_spatial.md."""
+    t0 = time.perf_counter()
     plan_note = ('full plan = `plan_grasp(points, fingers=3)`' if plan_grasp is not None
                  else 'plan_grasp not importable: "plan" = scipy hull + solver')
+    start_load = load_text()
+    if plan_grasp is not None:                # first inscribed plan (imports): untimed
+        plan_grasp(np.eye(4)[:, :3] + 0.1, criterion='inscribed')
+    oracle_cost_model()                       # fitted once, before the rows
     lines = [
         f'# 3-D prism solver benchmark ({plan_note})',
+        '',
+        f'{datetime.date.today().isoformat()}; {machine_text()}; commit {commit_text(ROOT)};',
+        f'numpy {np.__version__}; load average at the start {start_load}.',
         '',
         'Times are medians in ms (hull, solver and plan timed in alternation, so one load);',
         'search = the search that finished (enumeration, band = band search, pruned = pruned',
@@ -123,10 +147,15 @@ def main():
         "the tracemalloc peak of one plan divided by the input array's bytes;",
         'gap = (upper_bound - outer_side) / outer_side.',
         '',
+    ] + inscribed_note(ORACLE_RUN_S) + [
+        '',
+        f'The inscribed columns are not run on hulls of more than {INSCRIBED_MAX_HULL}',
+        'vertices (the 1e6-point sphere).',
+        '',
         '| shape | n | hull vertices | ConvexHull ms | search | threads | solver ms | plan ms |'
         ' plan/hull | plan/hull (1 thread) | enumeration ms | speed-up | peak mem / input |'
-        ' gap |',
-        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|',
+        ' gap |' + INSCRIBED_HEADER,
+        '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|' + '---|' * INSCRIBED_CELLS,
     ]
     print('\n'.join(lines), flush=True)
     rows = []
@@ -142,8 +171,15 @@ def main():
         for name, pts in (('sphere', sphere), ('gaussian', gauss)):
             rows.append(_row(name, pts, repeats))
             print(rows[-1], flush=True)
+    below = [row.split(' | ')[0][2:] + ', ' + row.split(' | ')[1] for row in rows
+             if '**NO**' in row]
+    tail = ['', "Inscribed rows whose side is below the oracle's best: "
+            f'{len(below)}{": " if below else "."}' + '; '.join(below)]
+    tail += ['', f'Whole run {time.perf_counter() - t0:.0f} s; load average at the end '
+             f'{load_text()}.']
+    print('\n'.join(tail), flush=True)
     out = ROOT / 'docs' / 'bench_spatial.md'
-    out.write_text('\n'.join(lines + rows) + '\n')
+    out.write_text('\n'.join(lines + rows + tail) + '\n')
 
 
 if __name__ == '__main__':
