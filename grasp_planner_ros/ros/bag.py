@@ -53,6 +53,7 @@ from .bagio import (BagError, CLOUD_TYPE, EXIT_INTERRUPTED, EXIT_OK, fail, MARKE
                     MARKERS_TYPE, MESH_TYPE, messages, one_line, open_reader, POLYGON_TYPE,
                     POSE_TYPE, POSES_TYPE, PRIMITIVE_TYPE, STORAGES, terminate_as_interrupt,
                     warn_to_stderr)
+from .cdr import HEADERLESS_TYPES
 from .conversions import plan_from_bytes
 from .params import (add_parameter_options, config_from_options, config_from_parameters,
                      default_config, read_parameter_file)
@@ -82,9 +83,6 @@ BAG_VERSION = 8
 PROGRESS_PERIOD_S = 0.1
 
 _PLANNABLE = (MESH_TYPE, POLYGON_TYPE, CLOUD_TYPE, PRIMITIVE_TYPE, MARKER_TYPE)
-
-#: Plannable types without a header: stamped with the log time, in mesh_frame_id.
-_HEADERLESS = (MESH_TYPE, PRIMITIVE_TYPE)
 
 
 @dataclass(frozen=True)
@@ -197,7 +195,7 @@ def _plan_one(conn, stamp, data, config):
     Returns ``(output or None, reason, detail, seconds in plan_from_bytes)``.
     """
     header = None
-    if conn.msgtype in _HEADERLESS:
+    if conn.msgtype in HEADERLESS_TYPES:
         # A Mesh or SolidPrimitive has no header: the configured frame, the log time.
         header = Header(frame_id=config.mesh_frame_id,
                         stamp=Time(sec=stamp // 10**9, nanosec=stamp % 10**9))

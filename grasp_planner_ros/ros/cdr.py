@@ -112,6 +112,9 @@ CLOUD_TYPE = 'sensor_msgs/msg/PointCloud2'
 #: :func:`~grasp_planner_ros.ros.conversions.plan_from_bytes` handles them.
 PRIMITIVE_TYPE = 'shape_msgs/msg/SolidPrimitive'
 MARKER_TYPE = 'visualization_msgs/msg/Marker'
+#: Input types without a header: the node and the bag tool stamp them on receipt (or at the
+#: log time), in ``mesh_frame_id``.
+HEADERLESS_TYPES = (MESH_TYPE, PRIMITIVE_TYPE)
 
 _ENCAPSULATIONS = {b'\x00\x01': '<', b'\x00\x00': '>'}
 _DATATYPES = {1: 'INT8', 2: 'UINT8', 3: 'INT16', 4: 'UINT16', 5: 'INT32', 6: 'UINT32',

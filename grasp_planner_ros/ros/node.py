@@ -85,9 +85,6 @@ INPUTS = (('object_mesh', Mesh, cdr.MESH_TYPE),
           ('object_primitive', SolidPrimitive, cdr.PRIMITIVE_TYPE),
           ('object_marker', Marker, cdr.MARKER_TYPE))
 
-#: Inputs without a header: stamped on receipt, in ``mesh_frame_id``.
-_HEADERLESS = (cdr.MESH_TYPE, cdr.PRIMITIVE_TYPE)
-
 #: Results are state, not a stream: RELIABLE + TRANSIENT_LOCAL with depth 1 latches the
 #: latest grasp, so a late subscriber (RViz, the next pipeline step) gets it on connect.
 OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -304,7 +301,7 @@ class GraspPlannerNode(Node):
     def _on_input(self, topic, msgtype, data):
         # A Mesh or a SolidPrimitive has no header: stamp it with the receive time, in
         # mesh_frame_id.
-        stamp = self.get_clock().now().to_msg() if msgtype in _HEADERLESS else None
+        stamp = self.get_clock().now().to_msg() if msgtype in cdr.HEADERLESS_TYPES else None
         job = (topic, msgtype, data, stamp)
         with self._lock:
             self._latest = job
