@@ -132,3 +132,33 @@ __all__ += ['PRIMITIVE_REL_ERROR']
 REL_INSCRIBED_ROUNDING = 1e-10
 
 __all__ += ['REL_INSCRIBED_ROUNDING']
+
+#: Ranked alternatives (``candidates``) are distinct when their contact sets are at least
+#: this fraction of the shape's radius apart (the Hausdorff distance of the two sets,
+#: :func:`.hand.contact_distance`): 10 % of the radius, 15 mm on a 30 cm object.
+REL_CANDIDATE_SEPARATION = 0.1
+
+#: A hand limit (opening, span, clearance above the support plane) met to within this
+#: fraction of the shape's radius is met: the contacts and lengths carry rounding.
+REL_LIMIT_ROUNDING = 1e-12
+
+__all__ += ['REL_CANDIDATE_SEPARATION', 'REL_LIMIT_ROUNDING']
+
+#: Relative gap at which the hand-limited prism search (:mod:`.prism.limited`) stops: its
+#: prism's outer side is within this fraction of the certified upper bound on the best
+#: feasible one (the box bounds are second order near the optimum, so a smaller gap costs
+#: boxes roughly as its inverse square root).
+REL_LIMITED_GAP = 1e-6
+
+__all__ += ['REL_LIMITED_GAP']
+
+#: Double normals of a polytope (:mod:`.jaw`), relative to the hull's radius: adjacent hull
+#: triangles whose far vertices lie this close to each other's planes are one face; support
+#: values this close are tied (an edge or a face is antipodal); a foot this far outside an
+#: edge or a face is on it.
+REL_JAW_TIE = 1e-9
+
+#: ... and two double normals whose contacts agree to this are the same chord.
+REL_JAW_SAME = 1e-8
+
+__all__ += ['REL_JAW_TIE', 'REL_JAW_SAME']
