@@ -37,10 +37,10 @@ ROS_WHEELS = [
 
 # The 3-D search's kernels, compiled when the package is built (never at run time).  One
 # .pyx per search; the closed forms they share are cimported from _closed_forms.pxd.
-KERNELS = ['_closed_forms', '_ascent', '_enumeration', '_pruned', '_boxes', '_band']
+KERNELS = ['_closed_forms', '_ascent', '_enumeration', '_pruned', '_boxes', '_band', '_limited']
 # The core's own kernels: the k-nearest-neighbour scores of the cloud outlier filter and the
 # inscribed equilateral triangle's sweep.
-CORE_KERNELS = ['_neighbours', '_inscribed']
+CORE_KERNELS = ['_neighbours', '_inscribed', '_jaw']
 # Portable flags only (no -march=native).  -fno-math-errno lets sqrt inline and vectorise;
 # -fno-trapping-math and -fno-signed-zeros let the selects of the branch-free loops
 # vectorise.  Neither reassociates, so results do not depend on the vector width.
