@@ -33,7 +33,7 @@ from .core.errors import GraspPlanningError
 from .core.shapes import builtin_help
 from .core.validation import CRITERIA, FINGER_COUNTS, NORMS
 
-__all__ = ['main', 'build_parser', 'format_text', 'ROS_COMMANDS']
+__all__ = ['main', 'build_parser', 'format_text', 'hand_kwargs', 'ROS_COMMANDS']
 
 PROG = 'grasp-planner'
 
@@ -73,6 +73,7 @@ def build_parser():
              f'with NAME one of 2-D: {builtin_help()} (bracketed keys are optional, e.g. '
              'builtin:ellipse:a=3,b=1,n=1024)')
     add_planning_options(plan)
+    add_hand_options(plan)
     plan.add_argument('--format', choices=('text', 'json'), default='text',
                       help='output format: a short human summary (default) or one JSON '
                            'object')
@@ -96,8 +97,8 @@ def add_planning_options(parser):
     tool's options come from the node's parameter schema instead.
     """
     parser.add_argument('--fingers', type=int, choices=FINGER_COUNTS, default=3,
-                        help='number of fingers: 2 (maximum chord, planar shapes only) or 3 '
-                             '(equilateral triangle or prism); default 3')
+                        help='number of fingers: 2 (maximum chord; a parallel jaw on a '
+                             'solid) or 3 (equilateral triangle or prism); default 3')
     parser.add_argument('--friction', type=float, default=0.5, metavar='MU',
                         help='Coulomb friction coefficient mu >= 0; default 0.5')
     parser.add_argument('--norm', choices=NORMS, default='l1',
@@ -110,6 +111,37 @@ def add_planning_options(parser):
                              'moments within the grip plane)')
 
 
+def add_hand_options(parser):
+    """Add the hand limits and --candidates of ``plan`` (validated by ``plan_grasp``)."""
+    hand = parser.add_argument_group('hand limits (applied inside the exact searches)')
+    hand.add_argument('--min-opening', type=float, metavar='D',
+                      help='two fingers: shortest chord the hand can close on (input units)')
+    hand.add_argument('--max-opening', type=float, metavar='D',
+                      help='two fingers: widest the hand opens (input units)')
+    hand.add_argument('--max-span', type=float, metavar='D',
+                      help='three fingers: longest distance between two fingertips')
+    hand.add_argument('--support-plane', type=float, nargs='+', metavar='C',
+                      help='plane a b [c] d of a x + b y (+ c z) + d = 0 the object stands '
+                           'on (object on its positive side)')
+    hand.add_argument('--clearance', type=float, default=0.0, metavar='D',
+                      help='distance every contact keeps above the support plane; default 0')
+    hand.add_argument('--torsional-friction', type=float, default=0.0, metavar='G',
+                      help='soft-finger torque per unit normal force of a parallel jaw '
+                           '(input units of length); default 0: point contacts')
+    hand.add_argument('--approach', type=float, nargs=3, metavar=('X', 'Y', 'Z'),
+                      help='preferred approach direction of a parallel jaw; default 0 0 -1')
+    hand.add_argument('--candidates', type=int, default=1, metavar='K',
+                      help='return the K best distinct grasps, best first; default 1')
+
+
+def hand_kwargs(args):
+    """Return ``plan_grasp``'s hand keyword arguments from parsed ``plan`` options."""
+    return {'min_opening': args.min_opening, 'max_opening': args.max_opening,
+            'max_span': args.max_span, 'support_plane': args.support_plane,
+            'clearance': args.clearance, 'torsional_friction': args.torsional_friction,
+            'approach': args.approach, 'candidates': args.candidates}
+
+
 def _fmt_vec(vec):
     return '(' + ', '.join(f'{x:.6g}' for x in vec) + ')'
 
@@ -119,7 +151,17 @@ def _fmt_opt(value, spec):
 
 
 def format_text(result):
-    """Return a short human summary of a :class:`GraspResult`."""
+    """Return a short human summary of a :class:`GraspResult` and its alternatives."""
+    if not result.feasible:
+        return (f'no feasible {result.fingers}-finger {result.dimension}-D grasp: '
+                f'{result.reason}')
+    text = _format_grasp(result)
+    for rank, other in enumerate(result.candidates[1:], start=2):
+        text += f'\ncandidate {rank}:\n' + _format_grasp(other)
+    return text
+
+
+def _format_grasp(result):
     lines = [f'{result.fingers}-finger {result.dimension}-D grasp, category {result.category}, '
              f'{result.hull_vertices} hull vertices, {result.elapsed_ms:.2f} ms']
     for i, (c, n) in enumerate(zip(result.contacts, result.normals), start=1):
@@ -152,8 +194,8 @@ def _cmd_plan(args):
     from .core.shapes import load_shape
     shape = load_shape(args.input)
     result = plan_grasp(shape, fingers=args.fingers, friction=args.friction, norm=args.norm,
-                        criterion=args.criterion)
-    if args.plot:
+                        criterion=args.criterion, **hand_kwargs(args))
+    if args.plot and result.feasible:
         from .core.plotting import plot_grasp   # matplotlib only when a picture is wanted
         plot_grasp(shape, result, args.plot)
     if args.format == 'json':

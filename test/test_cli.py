@@ -28,7 +28,7 @@ PLANAR_KEYS = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals'
                'grip_center', 'category', 'q1', 'q2', 'force_closure', 'hull_vertices',
                'elapsed_ms',
                'opening', 'grasp_pose', 'upper_bound', 'certified', 'q1_category_guaranteed',
-               'criterion', 'q_inplane', 'min_altitude'}
+               'criterion', 'q_inplane', 'min_altitude', 'feasible'}
 #: Longest run of one CLI subprocess (s).  Generous, so the tests do not depend on a fast
 #: machine: each run pays the Python, numpy, scipy and trimesh imports, on a machine that
 #: may be 2-3x slower and shared.

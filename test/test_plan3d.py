@@ -37,7 +37,7 @@ KEYS_3D = {'dimension', 'fingers', 'friction', 'norm', 'contacts', 'normals', 'g
            'category', 'outer_side', 'inner_side', 'q1', 'q2', 'force_closure',
            'hull_vertices', 'elapsed_ms', 'prism_axis',
            'opening', 'grasp_pose', 'upper_bound', 'certified', 'q1_category_guaranteed',
-           'criterion', 'q_inplane', 'min_altitude'}
+           'criterion', 'q_inplane', 'min_altitude', 'feasible'}
 TIMEOUT_S = 300
 
 
@@ -129,9 +129,13 @@ def test_needle_and_duplicates():
     _check_prism_grasp(result, needle)
 
 
-def test_two_fingers_on_a_solid_is_rejected():
-    with pytest.raises(InvalidParameterError, match='fingers=3'):
-        plan_grasp(load_shape('builtin:cube'), fingers=2)
+def test_two_fingers_on_a_solid_are_a_parallel_jaw():
+    # With no opening limit the jaw spans the cube's longest double normal: a diagonal.
+    cube = load_shape('builtin:cube')
+    result = plan_grasp(cube, fingers=2)
+    assert result.dimension == 3 and result.category == 'colinear'
+    edge = float(np.ptp(np.asarray(cube.vertices)[:, 0]))
+    assert result.chord_length == pytest.approx(np.sqrt(3.0) * edge, rel=1e-12)
 
 
 def test_bad_solids():

@@ -14,19 +14,20 @@
 
 """The public entry point :func:`plan_grasp`: validate, centre, hull, solve, evaluate."""
 
-import math
 import time
 
 import numpy as np
 from scipy.spatial import QhullError
 
 from . import planar
-from .errors import DegenerateShapeError, InvalidParameterError, InvalidShapeError
+from .assemble import finish
+from .errors import DegenerateShapeError, InvalidShapeError
+from .hand import check_hand
+from .hand_plan import plan_planar_limited, plan_solid_limited
 from .hull import hull_vertices
 from .pose import plane_axes, plane_normal, principal_axes
-from .primitives import plan_primitive, Primitive
-from .quality import evaluate_grasp, q1_category_guaranteed
-from .result import frozen_array, GraspResult
+from .primitives import plan_primitive, Primitive, primitive_points
+from .result import frozen_array
 from .tolerances import OFFSET_ROUNDING_ULPS, REL_DEGENERATE, REL_PLANARITY
 from .validation import (as_point_array, check_criterion, check_fingers, check_friction,
                          check_norm)
@@ -61,7 +62,9 @@ def _as_points(shape):
     return as_point_array(shape, dims=(2, 3), name='shape')
 
 
-def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscribed'):
+def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscribed', *,
+               min_opening=None, max_opening=None, max_span=None, support_plane=None,
+               clearance=0.0, torsional_friction=0.0, approach=None, candidates=1):
     """
     Compute the optimum grasp of a shape under the paper's Criterion 1 or section 5.1.
 
@@ -73,8 +76,9 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscrib
         (:class:`~grasp_planner_ros.core.primitives.Primitive`, in its own frame).  Any
         units and frame; the result is in the same units and frame.
     fingers : int
-        2 (maximum chord, planar shapes only) or 3 (the equilateral triangle in 2-D, prism
-        in 3-D, circumscribing or inscribed by *criterion*).
+        2 (the maximum chord of a planar shape; for a solid, a parallel jaw: the longest
+        double normal) or 3 (the equilateral triangle in 2-D, prism in 3-D, circumscribing
+        or inscribed by *criterion*).
     friction : float
         Coulomb friction coefficient mu >= 0 (dimensionless).
     norm : str
@@ -85,16 +89,36 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscrib
         prism) or ``'inscribed'`` (section 5.1, three fingers: the largest equilateral
         triangle with its vertices on the hull's boundary, in the plane or in space, which
         maximises the resistance to moments within the grip plane, ``q_inplane``).
+    min_opening, max_opening : float or None
+        Two fingers: the range of the chord (the jaw opening), input units; None: no limit.
+    max_span : float or None
+        Three fingers: the longest distance between two contacts, input units.
+    support_plane : sequence of d + 1 floats or None
+        The plane a x + b y (+ c z) + d = 0 in the input frame (``shape_msgs/Plane``), the
+        object on its positive side; every contact must be ``clearance`` above it.
+    clearance : float
+        Distance, input units, every contact keeps from the support plane.
+    torsional_friction : float
+        Soft-finger coefficient of a parallel-jaw grasp of a solid, input units of length.
+    approach : (3,) float or None
+        Preferred approach direction of a parallel jaw (default -z of the input frame).
+    candidates : int
+        Number of ranked distinct grasps (``result.candidates``); 1: the optimum only.
+
+    The limits are applied inside the exact searches (:mod:`.hand`); with none set the
+    result is the unconstrained optimum.  ``criterion='inscribed'`` takes no limits.
 
     Returns
     -------
     GraspResult
+        ``feasible`` is False (with a ``reason``) when no grasp meets the limits.
 
     Raises
     ------
     InvalidParameterError
         fingers not 2 or 3, friction negative or not finite, unknown norm or criterion,
-        two fingers asked of a solid or of the 'inscribed' criterion.
+        two fingers asked of the 'inscribed' criterion, bad hand limits
+        (:func:`.hand.check_hand`).
     InvalidShapeError
         Wrong array shape, NaN or infinite coordinates, bad mesh faces.
     DegenerateShapeError
@@ -107,7 +131,15 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscrib
     mu = check_friction(friction)
     norm = check_norm(norm)
     criterion = check_criterion(criterion, fingers)
+    options = {'min_opening': min_opening, 'max_opening': max_opening,
+               'max_span': max_span, 'support_plane': support_plane,
+               'clearance': clearance, 'torsional_friction': torsional_friction,
+               'approach': approach, 'candidates': candidates}
     if isinstance(shape, Primitive):
+        hand = check_hand(3, fingers, 1.0, criterion=criterion, **options)
+        if fingers == 2 or hand.constrained:
+            points, _ = primitive_points(shape)
+            return plan_grasp(points, fingers, mu, norm, criterion, **options)
         return plan_primitive(shape, fingers, mu, norm, criterion)
     points = _as_points(shape)
     dimension = points.shape[1]
@@ -115,15 +147,19 @@ def plan_grasp(shape, fingers=3, friction=0.5, norm='l1', criterion='circumscrib
     # centroid by one BLAS product: ten times faster than mean(axis=0) on (n, 2) arrays.
     centre = (np.ones(points.shape[0]) @ points) / points.shape[0]
     local = points - centre
+    radius = float(np.sqrt(np.max(np.einsum('ij,ij->i', local, local))))
+    hand = check_hand(dimension, fingers, radius, criterion=criterion, **options)
     if dimension == 2:
-        contacts2, normals2, extra = _plan_planar(local, fingers, criterion,
-                                                  _offset_noise(centre, local))
-
         def to_world(c2, n2, g2):
             return c2 + centre, n2, g2 + centre
 
-        return _finish(2, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
-    return _plan_spatial(local, centre, fingers, mu, norm, criterion, start)
+        noise = _offset_noise(centre, local)
+        if hand.constrained:
+            return plan_planar_limited(local, noise, fingers, mu, norm, hand, start, to_world,
+                                       (np.eye(2), centre, 2, None))
+        contacts2, normals2, extra = _plan_planar(local, fingers, criterion, noise)
+        return finish(2, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
+    return _plan_spatial(local, centre, fingers, mu, norm, criterion, start, hand)
 
 
 def _offset_noise(centre, local):
@@ -154,74 +190,7 @@ def _plan_planar(local, fingers, criterion, noise=0.0):
     return contacts, -tri.directions, extra
 
 
-def _finish(dimension, fingers, mu, norm, contacts, normals, extra, start, to_world):
-    """
-    Evaluate the grasp in its plane and build the result in the input's frame.
-
-    *contacts* and *normals* are (k, 2) in centred grip-plane coordinates; *to_world* maps
-    contacts, normals and the grip centre back to the input frame.
-    """
-    evaluation = evaluate_grasp(contacts, normals, mu, norm)
-    world_contacts, world_normals, world_grip = to_world(contacts, normals,
-                                                         evaluation.grip_center)
-    outer = extra.get('outer_side', evaluation.outer_side)
-    inscribed = extra.get('inscribed_side')
-    # The planar algorithms are exact: their bound is the optimum itself.
-    bound = extra.get('upper_bound', evaluation.chord_length if fingers == 2 else outer)
-    three = fingers == 3
-    guaranteed = q1_category_guaranteed(fingers, mu, norm)
-    note = _theorem3_note(fingers, mu, norm, guaranteed)
-    criterion = extra.get('criterion', 'circumscribed')
-    if criterion == 'inscribed':
-        # Section 5.1's grasp is chosen for the contact triangle, not for Q1.
-        guaranteed = False
-        note = ('section 5.1: the largest inscribed equilateral triangle, chosen for '
-                'moments within the grip plane (q_inplane), not for Q1')
-    return GraspResult(
-        dimension=dimension,
-        fingers=fingers,
-        friction=mu,
-        norm=norm,
-        contacts=frozen_array(world_contacts),
-        normals=frozen_array(world_normals),
-        grip_center=frozen_array(world_grip),
-        category=evaluation.category,
-        q1=float(evaluation.q1),
-        q2=float(evaluation.q2),
-        force_closure=bool(evaluation.force_closure),
-        hull_vertices=int(extra['hull_vertices']),
-        elapsed_ms=(time.perf_counter() - start) * 1e3,
-        chord_length=evaluation.chord_length if fingers == 2 else None,
-        outer_side=_optional(outer) if three else None,
-        inner_side=_optional(evaluation.inner_side) if three else None,
-        prism_axis=extra.get('prism_axis'),
-        upper_bound=float(bound),
-        q1_category_guaranteed=guaranteed,
-        note=note,
-        criterion=criterion,
-        min_altitude=evaluation.min_altitude,
-        q_inplane=evaluation.q_inplane,
-        inscribed_side=_optional(inscribed),
-    )
-
-
-def _optional(value):
-    return None if value is None else float(value)
-
-
-def _theorem3_note(fingers, mu, norm, guaranteed):
-    phi = math.degrees(math.atan(mu))
-    if norm == 'l1':
-        return 'L1 norm: the returned category maximises Q1 (sections 3 and 4)'
-    limit = 30.0 if fingers == 2 else 10.0
-    if guaranteed:
-        return (f'L-infinity norm, friction angle {phi:.1f} deg < {limit:.0f} deg: '
-                'Theorem 3 guarantees the returned category maximises Q1')
-    return (f'L-infinity norm, friction angle {phi:.1f} deg >= {limit:.0f} deg: '
-            'Theorem 3 does not guarantee the returned category maximises Q1')
-
-
-def _plan_spatial(local, centre, fingers, mu, norm, criterion, start):
+def _plan_spatial(local, centre, fingers, mu, norm, criterion, start, hand):
     radius = float(np.sqrt(np.max(np.einsum('ij,ij->i', local, local))))
     if radius == 0.0:
         raise DegenerateShapeError('need at least 3 distinct points, got 1')
@@ -237,10 +206,9 @@ def _plan_spatial(local, centre, fingers, mu, norm, criterion, start):
         except QhullError:
             hull = None
     if hull is None:
-        return _plan_flat(local, centre, normal, fingers, mu, norm, criterion, start)
-    if fingers == 2:
-        raise InvalidParameterError(
-            'two-finger grasps are planar: a solid needs fingers=3 (section 5)')
+        return _plan_flat(local, centre, normal, fingers, mu, norm, criterion, start, hand)
+    if fingers == 2 or hand.constrained:
+        return plan_solid_limited(hull, centre, fingers, mu, norm, hand, start)
     if criterion == 'inscribed':
         return _plan_inscribed_prism(hull, centre, mu, norm, start)
     from .prism import max_circumscribing_prism
@@ -262,7 +230,7 @@ def _plan_spatial(local, centre, fingers, mu, norm, criterion, start):
 
     extra = {'hull_vertices': hull.shape[0], 'outer_side': prism.outer_side,
              'prism_axis': frozen_array(axis), 'upper_bound': float(prism.upper_bound)}
-    return _finish(3, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
+    return finish(3, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
 
 
 def _plan_inscribed_prism(hull, centre, mu, norm, start):
@@ -280,11 +248,11 @@ def _plan_inscribed_prism(hull, centre, mu, norm, start):
     extra = {'hull_vertices': hull.shape[0], 'criterion': 'inscribed',
              'inscribed_side': prism.side, 'prism_axis': frozen_array(axis),
              'upper_bound': float(prism.upper_bound)}
-    return _finish(3, 3, mu, norm, contacts3 @ basis.T, pushes3 @ basis.T, extra, start,
-                   to_world)
+    return finish(3, 3, mu, norm, contacts3 @ basis.T, pushes3 @ basis.T, extra, start,
+                  to_world)
 
 
-def _plan_flat(local, centre, normal, fingers, mu, norm, criterion, start):
+def _plan_flat(local, centre, normal, fingers, mu, norm, criterion, start, hand):
     """
     Plan a flat 3-D point set in its plane; report in 3-D with the plane normal.
 
@@ -297,12 +265,16 @@ def _plan_flat(local, centre, normal, fingers, mu, norm, criterion, start):
     pts2 = local @ basis.T
     if pts2.shape[0] < 3:
         raise DegenerateShapeError(f'need at least 3 distinct points, got {pts2.shape[0]}')
-    contacts2, normals2, extra = _plan_planar(pts2, fingers, criterion,
-                                              _offset_noise(centre, local))
 
     def to_world(c2, n2, g2):
         return (c2 @ basis + offset * normal + centre, n2 @ basis,
                 g2 @ basis + offset * normal + centre)
 
+    noise = _offset_noise(centre, local)
+    if hand.constrained:
+        return plan_planar_limited(pts2, noise, fingers, mu, norm, hand, start, to_world,
+                                   (basis, offset * normal + centre, 3,
+                                    frozen_array(normal)))
+    contacts2, normals2, extra = _plan_planar(pts2, fingers, criterion, noise)
     extra['prism_axis'] = frozen_array(normal)
-    return _finish(3, fingers, mu, norm, contacts2, normals2, extra, start, to_world)
+    return finish(3, fingers, mu, norm, contacts2, normals2, extra, start, to_world)

@@ -82,6 +82,22 @@ class GraspResult:
         fingers only; :mod:`~grasp_planner_ros.core.inplane`), input units of length.
     inscribed_side : float or None
         Side of the contact triangle of an 'inscribed' result (equilateral), input units.
+    feasible : bool
+        False when no grasp meets the hand limits (:mod:`~grasp_planner_ros.core.hand`):
+        then ``contacts`` and ``normals`` are empty (0, d), the qualities 0 and ``reason``
+        says why.
+    reason : str or None
+        For an infeasible result: the binding limit and the nearest feasible value.
+    candidates : tuple of GraspResult
+        The ranked distinct alternatives asked for with ``candidates=k > 1``, best first
+        (the first is this grasp); empty otherwise.
+    q_torsion : float or None
+        Parallel-jaw grasps of solids: the moment about the chord resisted with unit
+        finger-force norm (soft fingers, :mod:`~grasp_planner_ros.core.jaw_quality`), input
+        units of length.
+    force_closure_point : bool or None
+        Parallel-jaw grasps of solids: force closure under the point-contact model (never:
+        two point contacts cannot resist a rotation about their chord).
     q1 : float
         Largest in-plane force through the grip center resisted with unit finger-force norm
         (dimensionless, scale-free).
@@ -135,6 +151,11 @@ class GraspResult:
     min_altitude: Optional[float] = None
     q_inplane: Optional[float] = None
     inscribed_side: Optional[float] = None
+    feasible: bool = True
+    reason: Optional[str] = None
+    candidates: tuple = ()
+    q_torsion: Optional[float] = None
+    force_closure_point: Optional[bool] = None
 
     @property
     def opening(self):
@@ -144,6 +165,8 @@ class GraspResult:
         The chord length (two fingers), the outer side s_o ('circumscribed') or the contact
         triangle's side ('inscribed').
         """
+        if not self.feasible:
+            return None
         if self.fingers == 2:
             return self.chord_length
         if self.criterion == 'inscribed':
@@ -177,7 +200,7 @@ class GraspResult:
             contacts = np.column_stack([contacts, np.zeros(contacts.shape[0])])
             center = np.append(center, 0.0)
             normal = np.array([0.0, 0.0, 1.0])
-        if normal is None:
+        if normal is None or not self.feasible:
             raise DegenerateShapeError('grasp pose: the result has no grip-plane normal')
         origin, rotation = hand_frame(contacts, center, normal)
         return frozen_array(origin), frozen_array(quaternion_from_matrix(rotation))
@@ -191,12 +214,18 @@ class GraspResult:
         ``q_inplane`` and ``min_altitude`` are null for two fingers, and ``inscribed_side``
         is present for the 'inscribed' criterion only.
 
+        An infeasible result gives ``feasible`` false, ``reason``, and the plan's settings
+        only (no grasp fields).  ``candidates`` (a list of the same per-grasp objects) is
+        present when alternatives were asked for.
+
         Raises
         ------
         DegenerateShapeError
             As :attr:`grasp_pose`.
 
         """
+        if not self.feasible:
+            return self._infeasible_dict()
         out = {
             'dimension': int(self.dimension),
             'fingers': int(self.fingers),
@@ -230,4 +259,18 @@ class GraspResult:
         out['upper_bound'] = _optional(self.upper_bound)
         out['certified'] = self.certified
         out['q1_category_guaranteed'] = bool(self.q1_category_guaranteed)
+        if self.q_torsion is not None:
+            out['q_torsion'] = float(self.q_torsion)
+            out['force_closure_point'] = bool(self.force_closure_point)
+        out['feasible'] = True
+        if self.candidates:
+            out['candidates'] = [c.to_dict() for c in self.candidates]
+        return out
+
+    def _infeasible_dict(self):
+        out = {'dimension': int(self.dimension), 'fingers': int(self.fingers),
+               'friction': float(self.friction), 'norm': self.norm,
+               'criterion': self.criterion, 'feasible': False, 'reason': self.reason,
+               'hull_vertices': int(self.hull_vertices),
+               'elapsed_ms': float(self.elapsed_ms)}
         return out
