@@ -17,6 +17,23 @@
     # Optimality criterion: 'circumscribed' (Criterion 1) or 'inscribed' (section 5.1,
     # largest inscribed equilateral triangle or prism; needs fingers 3).
     criterion: circumscribed
+    # Hand limits (issue 15), input units (metres).  Two fingers: the jaw opening range
+    # (0.0 and .inf = no limit).  Three fingers: the longest fingertip distance (.inf = none).
+    min_opening: 0.0
+    max_opening: .inf
+    max_span: .inf
+    # Plane a x + b y + c z + d = 0 under the object, in the input's header frame, the
+    # object on its positive side: [a, b, c, d], or [] for none.  Every contact keeps
+    # clearance (metres) above it; clearance > 0 needs a plane.
+    support_plane: []
+    clearance: 0.0
+    # Soft-finger torsional friction of a parallel jaw on a solid (metres: torque per
+    # unit normal force), >= 0.
+    torsional_friction: 0.0
+    # Preferred approach direction of a parallel jaw, header frame: top-down by default.
+    approach: [0.0, 0.0, -1.0]
+    # Ranked distinct grasps published on grasp_candidates, best first (1 to 1000).
+    candidates: 1
     # Frame of shape_msgs/Mesh and SolidPrimitive inputs (they carry no header).
     mesh_frame_id: base_link
     # Mesh file or builtin:NAME planned by the ~/plan service when set; '' = none.

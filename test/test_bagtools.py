@@ -363,11 +363,11 @@ def test_cli_converts_storage_and_prints_summary(tmp_path, capsys, source, targe
     cfg = PlannerConfig(fingers=2, friction=0.3, norm=config().norm,
                         mesh_frame_id=config().mesh_frame_id)
     accepted = good(records, cfg)
-    # Two fingers plan polygons only: the two meshes are rejected too.
-    assert len(accepted) == 2
-    assert 'planned 2, rejected 7' in out
+    # Two fingers on a mesh are a parallel jaw (issue 15): polygons and meshes are planned.
+    assert len(accepted) == 4
+    assert 'planned 4, rejected 5' in out
     assert 'MalformedMessageError: 1' in out and 'msg/s' in out
-    assert err.count('warning:') == 7 and '\r' not in err   # no progress bar off a terminal
+    assert err.count('warning:') == 5 and '\r' not in err   # no progress bar off a terminal
     assert (tmp_path / 'out' / 'metadata.yaml').read_text().count(
         f'storage_identifier: {target}') == 1
     out_recs = read_bag(tmp_path / 'out')

@@ -59,6 +59,9 @@ def _yaml_parameters():
 def test_yaml_key_is_in_schema_typed_in_range_and_the_default(name, value):
     assert name in SCHEMA, f'{name} in {YAML_PATH} is not a parameter of the schema'
     spec = SCHEMA[name]
+    if spec.kind is tuple:                      # a double array: a YAML list of floats
+        assert type(value) is list and all(type(v) is float for v in value), (name, value)
+        value = tuple(value)
     assert type(value) is spec.kind, f'{name}: {value!r} is not a {spec.kind.__name__}'
     assert spec.validate(value) == value        # in range, allowed, passes the rule
     assert value == spec.default, f'{name}: YAML {value!r} != schema default {spec.default!r}'
@@ -155,6 +158,10 @@ def _boundary_values(spec):
     if spec.kind is str:
         words = list(spec.choices or ()) + [c.upper() for c in spec.choices or ()]
         return words + ['', 'x', ' map', 'map ', 'builtin:square', 3]
+    if spec.kind is tuple:
+        return [(), (0.0, 0.0, 1.0, -0.5), (0.0, 0.0, 1.0), (0.0, 0.0, -1.0),
+                (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (1.0, math.nan, 0.0, 0.0),
+                (0.0, 0.0, math.inf), (0, 0, 1, 0), (0, 0, -1), 1.0]
     low, high = spec.bounds()
     if spec.kind is int:
         return [low - 1, low, low + 1, high - 1, high, high + 1, float(low), True, str(low)]
@@ -176,10 +183,19 @@ def context():
     rclpy.try_shutdown(context=ctx)
 
 
+def _parameter(name, value):
+    """Return an rclpy Parameter; an empty tuple is an empty double array, not bytes."""
+    if isinstance(value, tuple):
+        if not value:
+            return Parameter(name, Parameter.Type.DOUBLE_ARRAY, [])
+        value = list(value)
+    return Parameter(name, value=value)
+
+
 def _node(context, **overrides):
     return GraspPlannerNode(
         default_config=False, context=context, namespace=unique_namespace('params'),
-        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+        parameter_overrides=[_parameter(k, v) for k, v in overrides.items()])
 
 
 def _node_starts_with(context, name, value):
@@ -192,9 +208,9 @@ def _node_starts_with(context, name, value):
 
 
 def _node_sets(node, spec, value):
-    result = node.set_parameters([Parameter(spec.name, value=value)])[0]
+    result = node.set_parameters([_parameter(spec.name, value)])[0]
     if result.successful:
-        node.set_parameters([Parameter(spec.name, value=spec.default)])
+        node.set_parameters([_parameter(spec.name, spec.default)])
     else:
         assert spec.name in result.reason or 'type' in result.reason, result.reason
     return result.successful
@@ -213,6 +229,8 @@ def _typed(spec, value):
     """Whether *value* is of the parameter's ROS type (what the command line can express)."""
     if spec.kind is int:
         return isinstance(value, int) and not isinstance(value, bool)
+    if spec.kind is tuple:
+        return isinstance(value, tuple) and all(type(v) is float for v in value)
     return type(value) is spec.kind
 
 
@@ -222,13 +240,19 @@ def _bag_tool_takes(spec, value):
     if spec.kind is bool:
         words = [option if value else '--no-' + option[2:]]
     else:
-        text = repr(value) if spec.kind is float else str(value)
+        text = repr(value) if spec.kind is float else \
+            ','.join(repr(v) for v in value) if spec.kind is tuple else str(value)
         words = [f'{option}={text}']        # '=' so that '-inf' is read as a value
     try:
         args = bag.build_parser().parse_args(['in', 'out', *words])
     except SystemExit:
         return False
-    assert getattr(config_from_options(args), spec.field) == spec.validate(value)
+    try:
+        config = config_from_options(args)
+    except InvalidParameterError as exc:   # a cross-check (fingers, plane): main exits 2
+        assert spec.name in str(exc), exc
+        return False
+    assert getattr(config, spec.field) == spec.validate(value)
     return True
 
 
@@ -287,4 +311,6 @@ def test_bag_tool_options_keep_their_old_names():
     assert {s.name for s in PARAMETERS if s.option} == {
         'fingers', 'friction_coefficient', 'force_norm', 'mesh_frame_id', 'max_vertices',
         'planarity_tolerance', 'publish_markers', 'marker_scale', 'cloud_outlier_filter',
-        'cloud_outlier_neighbours', 'cloud_outlier_std_ratio', 'criterion'}
+        'cloud_outlier_neighbours', 'cloud_outlier_std_ratio', 'criterion', 'min_opening',
+        'max_opening', 'max_span', 'support_plane', 'clearance', 'torsional_friction',
+        'approach', 'candidates'}

@@ -21,7 +21,12 @@ Reads every ``shape_msgs/msg/Mesh``, ``geometry_msgs/msg/PolygonStamped``,
 :func:`~grasp_planner_ros.ros.conversions.plan_from_bytes` (the parser and planner the live
 node runs) and writes a bag holding the input unchanged plus a ``PoseArray`` on
 ``<topic>/grasp_contacts``, a ``PoseStamped`` on ``<topic>/grasp_pose`` and a
-``MarkerArray`` on ``<topic>/grasp_markers`` per planned message, at the input's log time.
+``MarkerArray`` on ``<topic>/grasp_markers`` per planned message, at the input's log time
+(with ``--candidates K`` > 1 also the ``PoseArray`` of the ranked hand poses on
+``<topic>/grasp_candidates``).  A shape no grasp of the hand fits (``--max-opening`` ...)
+gets what the node publishes: an empty PoseArray on ``grasp_contacts`` (and
+``grasp_candidates``), no ``grasp_pose``, a DELETEALL marker; it is counted in the summary
+and warned about once per shape.
 Messages travel as raw CDR: rosbags reads and writes the bytes, the node's parser reads
 them, and rclpy serialises the outputs, so the numbers are bit for bit those the node
 publishes.
@@ -65,6 +70,7 @@ __all__ = [
     'CONTACTS_SUFFIX',
     'POSE_SUFFIX',
     'MARKERS_SUFFIX',
+    'CANDIDATES_SUFFIX',
     'plan_bag',
     'make_config',
     'build_parser',
@@ -75,6 +81,7 @@ __all__ = [
 CONTACTS_SUFFIX = '/grasp_contacts'
 POSE_SUFFIX = '/grasp_pose'
 MARKERS_SUFFIX = '/grasp_markers'
+CANDIDATES_SUFFIX = '/grasp_candidates'
 
 #: rosbag2 metadata version written: 8 is what ROS 2 Jazzy's rosbag2 writes and reads.
 BAG_VERSION = 8
@@ -98,8 +105,13 @@ class BagSummary:
         Of these, Mesh, PolygonStamped, PointCloud2, SolidPrimitive and Marker messages on
         the selected topics.
     planned : int
-        Plannable messages that gave a grasp (a PoseArray, a PoseStamped and, with
-        ``publish_markers``, a MarkerArray each).
+        Plannable messages that gave an answer (a PoseArray, a PoseStamped and, with
+        ``publish_markers``, a MarkerArray each; with ``candidates`` > 1 a second
+        PoseArray), infeasible ones included.
+    infeasible : int
+        Of these, shapes no grasp of the hand fits (an empty PoseArray, no PoseStamped).
+    infeasible_reasons : dict of str to int
+        Infeasible plans counted by their reason.
     rejected : int
         Plannable messages skipped with a warning; ``plannable == planned + rejected``.
     reasons : dict of str to int
@@ -123,6 +135,8 @@ class BagSummary:
     planned: int
     rejected: int
     reasons: Dict[str, int] = field(default_factory=dict)
+    infeasible: int = 0
+    infeasible_reasons: Dict[str, int] = field(default_factory=dict)
     attempted: int = 0
     written: int = 0
     wall_s: float = 0.0
@@ -143,15 +157,19 @@ class BagSummary:
     def lines(self):
         """Return the closing summary as a list of human-readable lines."""
         reasons = ', '.join(f'{k}: {v}' for k, v in sorted(self.reasons.items()))
-        return [
+        lines = [
             f'read {self.read} messages ({self.plannable} meshes and polygons, '
             f'{self.input_storage})',
             f'planned {self.planned}, rejected {self.rejected}'
-            + (f' ({reasons})' if reasons else ''),
+            + (f' ({reasons})' if reasons else '')
+            + (f', no feasible grasp {self.infeasible}' if self.infeasible else ''),
             f'planning rate {self.planning_rate:.1f} msg/s, overall {self.throughput:.1f} msg/s'
             f' ({self.planning_s:.2f} s planning of {self.wall_s:.2f} s)',
             f'wrote {self.written} messages ({self.output_storage})',
         ]
+        lines[2:2] = [f'no feasible grasp ({count}): {reason}'
+                      for reason, count in sorted(self.infeasible_reasons.items())]
+        return lines
 
 
 class _Progress:
@@ -239,15 +257,16 @@ def _output_qos():
         liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)]
 
 
-def _output_connections(writer, topic, typestore, markers):
-    """Return the (poses, pose, markers or None) connections of a planned topic."""
+def _output_connections(writer, topic, typestore, markers, candidates):
+    """Return the (poses, pose, markers or None, candidates or None) connections of a topic."""
     def add(suffix, msgtype):
         return writer.add_connection(topic + suffix, msgtype, typestore=typestore,
                                      serialization_format='cdr',
                                      offered_qos_profiles=_output_qos())
     # Like the node, no markers when publish_markers is false.
     return (add(CONTACTS_SUFFIX, POSES_TYPE), add(POSE_SUFFIX, POSE_TYPE),
-            add(MARKERS_SUFFIX, MARKERS_TYPE) if markers else None)
+            add(MARKERS_SUFFIX, MARKERS_TYPE) if markers else None,
+            add(CANDIDATES_SUFFIX, POSES_TYPE) if candidates else None)
 
 
 def _check_output(output_bag, storage):
@@ -304,7 +323,8 @@ def _plan_topics(reader, requested):
                     raise BagError(f'topic {topic} has type {types[topic]}, not {want}')
                 chosen[topic] = want
     for topic in chosen:
-        for out in (topic + CONTACTS_SUFFIX, topic + POSE_SUFFIX, topic + MARKERS_SUFFIX):
+        for out in (topic + CONTACTS_SUFFIX, topic + POSE_SUFFIX, topic + MARKERS_SUFFIX,
+                    topic + CANDIDATES_SUFFIX):
             if out in types:
                 raise BagError(f'input already has {out}; plan the original recording')
     return chosen
@@ -320,6 +340,8 @@ class _BagRun:
         self.config, self.warn = config, warn
         self.total = sum(c.msgcount for c in reader.connections if c.topic in topics)
         self.reasons = Counter()
+        self.infeasible = Counter()
+        self.warned = set()          # shape keys of infeasible shapes warned about
         self.read = self.plannable = self.planned = self.written = self.attempted = 0
         self.planning_s = 0.0
 
@@ -344,7 +366,8 @@ class _BagRun:
         typestore = get_typestore(Stores.ROS2_JAZZY)
         copies = {c.id: _add_copy_connection(writer, c, typestore)
                   for c in self.reader.connections}
-        outputs = {t: _output_connections(writer, t, typestore, self.config.publish_markers)
+        outputs = {t: _output_connections(writer, t, typestore, self.config.publish_markers,
+                                          self.config.candidates > 1)
                    for t in self.topics}
         for conn, stamp, data in messages(self.reader, self.path):
             self.read += 1
@@ -364,19 +387,33 @@ class _BagRun:
             bar.clear()
             self.warn(f'warning: skipped {conn.topic} message at {stamp} ns: {detail}')
             return
-        poses_conn, pose_conn, markers_conn = connections
+        poses_conn, pose_conn, markers_conn, candidates_conn = connections
         writer.write(poses_conn, stamp, serialize_message(out.poses))
-        writer.write(pose_conn, stamp, serialize_message(out.pose))
-        self.written += 2
+        self.written += 1
+        if out.pose is not None:
+            writer.write(pose_conn, stamp, serialize_message(out.pose))
+            self.written += 1
+        if candidates_conn is not None:
+            writer.write(candidates_conn, stamp, serialize_message(out.candidates))
+            self.written += 1
         if markers_conn is not None:
             writer.write(markers_conn, stamp, serialize_message(out.markers))
             self.written += 1
         self.planned += 1
+        if not out.result.feasible:
+            self.infeasible[out.result.reason] += 1
+            if out.shape_key not in self.warned:
+                self.warned.add(out.shape_key)
+                bar.clear()
+                self.warn(f'warning: no feasible grasp for the {conn.topic} message at '
+                          f'{stamp} ns (an empty PoseArray written): {out.result.reason}')
 
     def summary(self, wall_s, input_storage, output_storage):
         return BagSummary(
             read=self.read, plannable=self.plannable, planned=self.planned,
             rejected=sum(self.reasons.values()), reasons=dict(self.reasons),
+            infeasible=sum(self.infeasible.values()),
+            infeasible_reasons=dict(self.infeasible),
             attempted=self.attempted, written=self.written, wall_s=wall_s,
             planning_s=self.planning_s, input_storage=input_storage,
             output_storage=output_storage)
@@ -474,7 +511,9 @@ def build_parser(prog='grasp-planner bag'):
                     'visualization_msgs/msg/Marker (TRIANGLE_LIST) message of a rosbag2 bag '
                     '(MCAP or sqlite3) and write a bag holding the input plus PoseArray '
                     '<topic>/grasp_contacts, PoseStamped <topic>/grasp_pose and MarkerArray '
-                    '<topic>/grasp_markers at the same log times.')
+                    '<topic>/grasp_markers at the same log times (with --candidates K > 1 '
+                    'also PoseArray <topic>/grasp_candidates; a shape no grasp of the hand '
+                    'fits gets an empty PoseArray and no PoseStamped).')
     parser.add_argument('input_bag', metavar='INPUT_BAG', help='input bag directory or file')
     parser.add_argument('output_bag', metavar='OUTPUT_BAG', help='output bag directory (new)')
     parser.add_argument('--mesh-topic', action='append', metavar='T',

@@ -36,6 +36,8 @@ axes (:func:`grasp_planner_ros.core.pose.plane_axes`).
 
 from dataclasses import dataclass, field, replace
 from functools import cached_property, partial
+import hashlib
+import time
 from typing import Optional
 
 from geometry_msgs.msg import Point, Point32, PolygonStamped, PoseArray, PoseStamped
@@ -47,10 +49,11 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import Marker
 
 from . import cdr
-from .markers import copy_header, grasp_markers
+from .markers import clear_markers, copy_header, grasp_markers
 from .objects import marker_points, primitive_from_msg
-from .params import PlannerConfig
-from .poses import finger_frame, hand_pose, pose_from_frame
+from .params import hand_options, PlannerConfig
+from .poses import candidate_poses, finger_frame, hand_pose, pose_from_frame
+from ..core.assemble import infeasible
 from ..core.errors import (DegenerateShapeError, first_line, InvalidParameterError,
                            InvalidShapeError, MalformedMessageError)
 from ..core.outliers import remove_outliers
@@ -58,7 +61,7 @@ from ..core.planner import plan_grasp
 from ..core.pose import plane_axes, plane_normal, principal_axes
 from ..core.primitives import Primitive
 from ..core.result import frozen_array, GraspResult
-from ..core.tolerances import REL_FLOAT32
+from ..core.tolerances import ANGLE_TOL, REL_FLOAT32, REL_LIMIT_ROUNDING
 from ..core.validation import as_point_array
 
 __all__ = [
@@ -92,9 +95,10 @@ class PlanOutput:
         even for a polygon (whose ``dimension`` stays 2: it is planned in its plane), and
         ``prism_axis`` is the grip-plane normal.
     poses : geometry_msgs.msg.PoseArray
-        One pose per finger (see the module docstring for the convention).
-    pose : geometry_msgs.msg.PoseStamped
-        The hand pose (``grasp_pose``).
+        One pose per finger (see the module docstring for the convention); empty when no
+        grasp meets the hand limits (``result.feasible`` false).
+    pose : geometry_msgs.msg.PoseStamped or None
+        The hand pose (``grasp_pose``); None without a feasible grasp.
     grip_normal : (3,) float array, unit, header frame
         The grip-plane normal, the +z axis of every pose.
     planar_result : GraspResult or None
@@ -103,19 +107,28 @@ class PlanOutput:
     plane_axes : (3, 3) float array or None
         Rows u, v, n of the polygon's plane frame (n = grip_normal).
     markers : visualization_msgs.msg.MarkerArray
-        DELETEALL, an arrow per finger, the chord or triangle, the grip center and a text.
-        Built on first access (after the node has published the poses, so they are not
-        delayed by it); the node publishes them only when ``publish_markers`` is true.
+        DELETEALL, an arrow per finger, the chord or triangle, the grip center and a text,
+        then the ranked alternatives, fading with rank (just DELETEALL without a feasible
+        grasp).  Built on first access (after the node has published the poses, so they are
+        not delayed by it); the node publishes them only when ``publish_markers`` is true.
+    candidates : geometry_msgs.msg.PoseArray
+        The hand poses of ``result.candidates``, best first (the best alone when one was
+        asked for; empty without a feasible grasp): ``grasp_candidates``.
+    shape_key : str
+        A digest of the planned shape and its frame (not the stamp): the node warns once
+        per shape and settings about an infeasible one.
 
     """
 
     result: GraspResult
     poses: PoseArray
-    pose: PoseStamped
-    grip_normal: np.ndarray
+    pose: Optional[PoseStamped]
+    grip_normal: Optional[np.ndarray]
     planar_result: Optional[GraspResult] = None
     plane_axes: Optional[np.ndarray] = field(default=None)
     marker_builder: Optional[object] = field(default=None, repr=False, compare=False)
+    candidates: Optional[PoseArray] = None
+    shape_key: str = ''
 
     @cached_property
     def markers(self):
@@ -387,13 +400,69 @@ def plan_polygon_points(points, header, config, solver=plan_grasp):
     _check_size(points.shape[0], 'polygon', config)
     points = as_point_array(points, dims=(3,), name='polygon')
     origin, axes, pts2 = _polygon_plane(points, config.planarity_tolerance)
-    planar = _solve(solver, pts2, config)
+    planar = _solve(solver, pts2, config, (origin, axes))
+    if not planar.feasible:
+        return _output_infeasible(planar, copy_header(header), pts2)
     return _output_planar(planar, origin, axes, copy_header(header), config)
 
 
-def _solve(solver, shape, config):
+def _solve(solver, shape, config, plane_frame=None):
+    """
+    Call *solver* with the config's settings; hand options only when set (else as before).
+
+    A planar *shape* (plane coordinates of *plane_frame* = (origin (3,), axes (3, 3) rows
+    u, v, n), header frame) gets the support plane in its own coordinates.
+    """
+    hand = {k: v for k, v in hand_options(config).items()
+            if v is not None and v != _NO_HAND[k]}
+    if plane_frame is not None and 'support_plane' in hand:
+        plane = _plane_in(hand.pop('support_plane'), hand.pop('clearance', 0.0), *plane_frame,
+                          shape)
+        if isinstance(plane, str):
+            hull = planar_hull_size(shape)
+            return infeasible(2, config.fingers, config.friction, config.norm,
+                              config.criterion, plane, hull, time.perf_counter())
+        hand.update(plane)
     return solver(shape, fingers=config.fingers, friction=config.friction, norm=config.norm,
-                  criterion=config.criterion)
+                  criterion=config.criterion, **hand)
+
+
+#: plan_grasp's values of the hand options that mean "not set".
+_NO_HAND = {'min_opening': None, 'max_opening': None, 'max_span': None, 'support_plane': None,
+            'clearance': 0.0, 'torsional_friction': 0.0, 'approach': (0.0, 0.0, -1.0),
+            'candidates': 1}
+
+
+def planar_hull_size(points2):
+    """Return the number of hull vertices of (n, 2) *points2* (for an infeasible report)."""
+    from ..core.planar import convex_hull_2d
+    centred = np.asarray(points2, dtype=np.float64)
+    return int(convex_hull_2d(centred - centred.mean(axis=0)).shape[0])
+
+
+def _plane_in(plane, clearance, origin, axes, points2):
+    """
+    Return the support plane (a b c d, header frame) as plan_grasp's keywords for a planar shape.
+
+    In plane coordinates x (header point origin + x0 u + x1 v) it is (n.u) x0 + (n.v) x1 +
+    (n.origin + d) >= 0.  A support plane parallel to the shape's holds every point at the
+    same height: then no plane at all ({}) when that height meets the clearance, else the
+    one-line reason no grasp exists (a str).
+    """
+    coef = np.asarray(plane, dtype=np.float64)
+    normal = coef[:3] / np.linalg.norm(coef[:3])
+    offset = float(coef[3] / np.linalg.norm(coef[:3]))
+    inplane = np.array([normal @ axes[0], normal @ axes[1]])
+    height = float(normal @ origin + offset)
+    if np.linalg.norm(inplane) > ANGLE_TOL:
+        return {'support_plane': (float(inplane[0]), float(inplane[1]), height),
+                'clearance': clearance}
+    radius = float(np.max(np.linalg.norm(points2 - points2.mean(axis=0), axis=1)))
+    if height - clearance >= -REL_LIMIT_ROUNDING * radius:
+        return {}
+    return (f'support_plane and clearance exclude every contact: the shape lies in a plane '
+            f'parallel to the support plane, {height:.6g} above it (clearance '
+            f'{clearance:.6g})')
 
 
 def plan_mesh_arrays(vertices, triangles, header, config, solver=plan_grasp):
@@ -478,10 +547,27 @@ def plan_from_shape(shape, config, header, solver=plan_grasp):
         _check_size(len(shape.vertices), 'mesh', config)
     elif not isinstance(shape, Primitive):
         _check_size(len(shape), 'shape', config)
-    result = _solve(solver, shape, config)
+    flat = not isinstance(shape, Primitive) and not hasattr(shape, 'faces') \
+        and np.shape(shape)[-1:] == (2,)
+    result = _solve(solver, shape, config, (np.zeros(3), np.eye(3)) if flat else None)
+    if not result.feasible:
+        return _output_infeasible(result, copy_header(header), shape)
     if result.dimension == 2:
         return _output_planar(result, np.zeros(3), np.eye(3), copy_header(header), config)
     return output_from_result(result, copy_header(header), config)
+
+
+def _output_infeasible(result, header, shape):
+    """Return the output of a plan no grasp of the hand meets: empty PoseArrays, no pose."""
+    if isinstance(shape, Primitive) or hasattr(shape, 'faces'):
+        content = repr(shape).encode() if isinstance(shape, Primitive) \
+            else np.ascontiguousarray(shape.vertices, dtype=np.float64).tobytes()
+    else:
+        content = np.ascontiguousarray(shape, dtype=np.float64).tobytes()
+    digest = hashlib.sha1(header.frame_id.encode() + b'\0' + content).hexdigest()
+    return PlanOutput(result=result, poses=PoseArray(header=copy_header(header)), pose=None,
+                      grip_normal=None, marker_builder=partial(clear_markers, header),
+                      candidates=PoseArray(header=copy_header(header)), shape_key=digest)
 
 
 def _output_planar(planar, origin, axes, header, config):
@@ -494,11 +580,15 @@ def _output_planar(planar, origin, axes, header, config):
     def turn(d2):
         return d2[..., 0:1] * u + d2[..., 1:2] * v
 
-    result = replace(planar,
-                     contacts=frozen_array(lift(planar.contacts)),
-                     normals=frozen_array(turn(planar.normals)),
-                     grip_center=frozen_array(lift(planar.grip_center[None, :])[0]),
-                     prism_axis=frozen_array(normal))
+    def lifted(one):
+        return replace(one,
+                       contacts=frozen_array(lift(one.contacts)),
+                       normals=frozen_array(turn(one.normals)),
+                       grip_center=frozen_array(lift(one.grip_center[None, :])[0]),
+                       prism_axis=frozen_array(normal))
+
+    result = replace(lifted(planar),
+                     candidates=tuple(lifted(c) for c in planar.candidates))
     out = output_from_result(result, header, config)
     return replace(out, planar_result=planar, plane_axes=frozen_array(axes))
 
@@ -537,6 +627,20 @@ def output_from_result(result, header, config):
     poses = PoseArray(header=copy_header(header),
                       poses=[pose_from_frame(c, r) for c, r in zip(contacts, rotations)])
     builder = partial(grasp_markers, result, contacts, rotations, center, grip_normal,
-                      copy_header(header), config.marker_scale)
+                      copy_header(header), config.marker_scale,
+                      alternatives=partial(_alternatives, result))
     return PlanOutput(result=result, poses=poses, pose=hand_pose(result, copy_header(header)),
-                      grip_normal=frozen_array(grip_normal), marker_builder=builder)
+                      grip_normal=frozen_array(grip_normal), marker_builder=builder,
+                      candidates=candidate_poses(result, copy_header(header)))
+
+
+def _alternatives(result):
+    """Return (result, contacts, finger frames, grip center, grip normal) of each alternative."""
+    out = []
+    for cand in result.candidates[1:]:
+        normal = np.asarray(cand.prism_axis, dtype=np.float64)
+        normal = normal / np.linalg.norm(normal)
+        out.append((cand, np.asarray(cand.contacts), [finger_frame(n, normal)
+                                                      for n in cand.normals],
+                    np.asarray(cand.grip_center), normal))
+    return out

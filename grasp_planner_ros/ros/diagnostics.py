@@ -27,11 +27,14 @@ One :class:`DiagnosticStatus` named ``<node name>: planning``, with these keys:
 ``queue depth``            inputs waiting for the planner now
 ``queue drops``            inputs dropped because the planner fell behind, since start
 ``last 3-D certified``     whether the last 3-D answer is proved optimal (or ``none``)
+``infeasible``             plans with no grasp meeting the hand limits, since start
+``last infeasible``        the reason of the last plan when it had no feasible grasp
 ``last error``             the last rejection or failure, in one line
 =========================  ===========================================================
 
 The level is ERROR when a plan failed unexpectedly since the previous report, WARN when an
-input was rejected or dropped since then or the last 3-D answer is not certified, else OK.
+input was rejected or dropped since then, the last 3-D answer is not certified or the last
+plan found no feasible grasp (the message names the reason), else OK.
 """
 
 from collections import Counter
@@ -55,6 +58,8 @@ class PlannerStats:
         self.last_ms = None
         self.max_ms = 0.0
         self.certified = None
+        self.infeasible = 0
+        self.infeasible_reason = None   # the last plan's, when it had no feasible grasp
         self.last_error = ''
         self._reported = (0, 0, 0)   # (rejected, failed, drops) at the previous report
 
@@ -64,7 +69,10 @@ class PlannerStats:
             self.planned += 1
             self.last_ms = elapsed_ms
             self.max_ms = max(self.max_ms, elapsed_ms)
-            if result.dimension == 3 and result.fingers == 3:
+            self.infeasible_reason = None if result.feasible else result.reason
+            if not result.feasible:
+                self.infeasible += 1
+            elif result.dimension == 3 and result.fingers == 3:
                 self.certified = result.certified
 
     def record_rejection(self, exc):
@@ -101,12 +109,14 @@ class PlannerStats:
                        ('queue drops', self.drops),
                        ('last 3-D certified', 'none' if self.certified is None
                         else str(self.certified).lower()),
+                       ('infeasible', self.infeasible),
+                       ('last infeasible', self.infeasible_reason or ''),
                        ('last error', self.last_error)]
-            certified = self.certified
-        return _level(new_failed, new_rejected, new_drops, certified), values
+            certified, reason = self.certified, self.infeasible_reason
+        return _level(new_failed, new_rejected, new_drops, certified, reason), values
 
 
-def _level(failed, rejected, drops, certified):
+def _level(failed, rejected, drops, certified, infeasible=None):
     """Return ``(level, message)`` for what happened in the last period."""
     if failed:
         return DiagnosticStatus.ERROR, f'{failed} plan(s) failed unexpectedly'
@@ -117,6 +127,8 @@ def _level(failed, rejected, drops, certified):
         problems.append(f'{drops} input(s) dropped: planner behind')
     if certified is False:
         problems.append('last 3-D answer not certified')
+    if infeasible:
+        problems.append(f'no feasible grasp: {infeasible}')
     if problems:
         return DiagnosticStatus.WARN, '; '.join(problems)
     return DiagnosticStatus.OK, 'planning'

@@ -18,7 +18,10 @@ RViz markers of a grasp: ``visualization_msgs/MarkerArray`` building, nothing el
 One array per grasp, in namespace ``grasp``: DELETEALL first (so RViz drops the previous
 set), an arrow per finger ending at its contact along the push direction (ids 0..k-1), the
 chord or the outer triangle (the contact triangle for the 'inscribed' criterion), the center
-of grip and a text with the category, Q1, Q2 and q_inplane.
+of grip and a text with the category, Q1, Q2 and q_inplane.  The ranked alternatives
+(``candidates`` > 1) follow, rank r (1, 2, ...) with ids from r * :data:`RANK_IDS`: arrows,
+outline and center, their alpha :func:`rank_alpha` (r) fading with rank (the best is opaque,
+as without alternatives), and a text ``#r`` with its Q1.
 """
 
 import math
@@ -31,13 +34,16 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.tolerances import ANGLE_TOL
 
-__all__ = ['NAMESPACE', 'clear_markers', 'copy_header', 'grasp_markers']
+__all__ = ['NAMESPACE', 'RANK_IDS', 'clear_markers', 'copy_header', 'grasp_markers',
+           'rank_alpha']
 
 #: Marker namespace of every grasp marker.
 NAMESPACE = 'grasp'
 
 # Marker ids inside the namespace: fingers 0..k-1, then these (k at most 3).
 _ID_SHAPE, _ID_CENTER, _ID_TEXT = 10, 11, 12
+#: Ids per rank: alternative r uses r * RANK_IDS + the ids above.
+RANK_IDS = 100
 _RED = (0.9, 0.2, 0.2, 1.0)
 _GREEN = (0.2, 0.8, 0.3, 1.0)
 _YELLOW = (1.0, 0.85, 0.1, 1.0)
@@ -59,9 +65,15 @@ def clear_markers(header):
                                        action=Marker.DELETEALL)])
 
 
-def grasp_markers(result, contacts, rotations, center, grip_normal, header, scale):
+def rank_alpha(rank):
+    """Return the alpha of the markers of the grasp of *rank* (0 the best: 1.0; then 1/(1+r))."""
+    return 1.0 / (1.0 + rank)
+
+
+def grasp_markers(result, contacts, rotations, center, grip_normal, header, scale,
+                  alternatives=None):
     """
-    Return the MarkerArray of one grasp.
+    Return the MarkerArray of one grasp and its ranked alternatives.
 
     Parameters
     ----------
@@ -77,6 +89,9 @@ def grasp_markers(result, contacts, rotations, center, grip_normal, header, scal
         Frame and stamp of every marker (copied).
     scale : float
         Marker size in metres; 0 (or less) sizes them from the grasp.
+    alternatives : callable or None
+        Returns the alternatives, ranks 1, 2, ...: a list of ``(result, contacts, rotations,
+        center, grip_normal)`` as above.
 
     """
     size = _marker_size(result, scale)
@@ -92,7 +107,29 @@ def grasp_markers(result, contacts, rotations, center, grip_normal, header, scal
     text.scale.z = _TEXT_HEIGHT * size
     text.text = _label(result)
     items.append(text)
+    for rank, alt in enumerate(alternatives() if alternatives else (), start=1):
+        items += _ranked(header, rank, size, *alt)
     return MarkerArray(markers=items)
+
+
+def _ranked(header, rank, size, result, contacts, rotations, center, grip_normal):
+    """Return the faded markers of the alternative of *rank*, ids from rank * RANK_IDS."""
+    base, alpha = rank * RANK_IDS, rank_alpha(rank)
+    items = [_arrow(header, k, c, r, size) for k, (c, r) in enumerate(zip(contacts, rotations))]
+    items.append(_outline(header, result, contacts, rotations, center, size))
+    dot = _marker(header, Marker.SPHERE, _ID_CENTER, _YELLOW)
+    dot.pose.position = _point(center)
+    dot.scale.x = dot.scale.y = dot.scale.z = _SPHERE * size
+    items.append(dot)
+    text = _marker(header, Marker.TEXT_VIEW_FACING, _ID_TEXT, _WHITE)
+    text.pose.position = _point(center + _TEXT_LIFT * size * grip_normal)
+    text.scale.z = _TEXT_HEIGHT * size
+    text.text = f'#{rank}  Q1={result.q1:.4g}'
+    items.append(text)
+    for item in items:
+        item.id += base
+        item.color.a = alpha
+    return items
 
 
 def _label(result):

@@ -25,16 +25,22 @@ Topics (relative names, so remapping and namespaces work):
   frame), all ``raw=True``: the worker parses or deserializes the bytes itself
   (:mod:`~grasp_planner_ros.ros.cdr`, :func:`~grasp_planner_ros.ros.conversions.plan_from_bytes`);
 - publishes ``grasp_contacts`` (geometry_msgs/PoseArray), ``grasp_pose``
-  (geometry_msgs/PoseStamped) and ``grasp_markers`` (visualization_msgs/MarkerArray),
-  latched, and ``/diagnostics`` (diagnostic_msgs/DiagnosticArray) at 1 Hz;
+  (geometry_msgs/PoseStamped), ``grasp_candidates`` (geometry_msgs/PoseArray: the hand poses
+  of the ``candidates`` ranked grasps, best first) and ``grasp_markers``
+  (visualization_msgs/MarkerArray), latched, and ``/diagnostics``
+  (diagnostic_msgs/DiagnosticArray) at 1 Hz;
 - serves ``~/plan`` (std_srvs/Trigger): plan the latest shape (or ``mesh_file``).
 
 All geometry lives in :mod:`grasp_planner_ros.ros.conversions` and the core, and the
 parameters are declared in :mod:`grasp_planner_ros.ros.params`; this module only wires
 parameters, QoS, threads and callbacks.
+
+No grasp meeting the hand limits is an answer: empty PoseArrays on ``grasp_contacts`` and
+``grasp_candidates`` (``grasp_pose`` is not published), the markers cleared, the reason
+warned once per shape and settings, ``feasible: false`` in ``~/plan`` and a WARN status.
 """
 
-from collections import deque
+from collections import deque, OrderedDict
 from functools import partial
 import itertools
 import json
@@ -50,9 +56,10 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_policy_name_from_kind, QoSProfile,
                        ReliabilityPolicy)
 from rclpy.task import Future
@@ -99,6 +106,9 @@ DIAGNOSTICS_PERIOD_S = 1.0
 
 #: Marker in the worker's queue for "re-plan the latest shape with the current parameters".
 _REPLAN = object()
+
+#: Infeasible shapes remembered so that each is warned about once.
+_WARNED_SHAPES = 256
 
 #: Longest wait for the worker to finish its current plan when the node is destroyed (s).
 _WORKER_JOIN_S = 5.0
@@ -195,6 +205,7 @@ class GraspPlannerNode(Node):
         self._publish_lock = threading.Lock()  # keeps one plan's outputs together, in order
         self._latest = None                    # (topic, type name, bytes, stamp or None)
         self._mesh_cache = (None, None)        # ((mesh_file, mtime, size), loaded shape)
+        self._warned = OrderedDict()           # (shape key, config) of infeasible shapes
         self._tickets = itertools.count(1)     # plans in the order they take their input
         self._published = 0                    # the ticket of the last plan published
         self._jobs = deque()                   # input tuples or _REPLAN, oldest first
@@ -218,6 +229,7 @@ class GraspPlannerNode(Node):
         out_qos = output_qos(self._config.output_queue_depth)
         self._contacts_pub = self.create_publisher(PoseArray, 'grasp_contacts', out_qos)
         self._pose_pub = self.create_publisher(PoseStamped, 'grasp_pose', out_qos)
+        self._candidates_pub = self.create_publisher(PoseArray, 'grasp_candidates', out_qos)
         self._markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', out_qos)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                       DIAGNOSTICS_QOS)
@@ -267,8 +279,31 @@ class GraspPlannerNode(Node):
             defaults = parameters_from_config(config_from_parameters(values))
             self.get_logger().info(f'default parameters from {chosen}')
         for spec in PARAMETERS:
-            if spec.field:
+            if spec.field and spec.kind is tuple:
+                self._declare_array(spec.name, defaults[spec.name], spec.descriptor())
+            elif spec.field:
                 self.declare_parameter(spec.name, defaults[spec.name], spec.descriptor())
+
+    def _declare_array(self, name, default, descriptor):
+        """
+        Declare a double-array parameter: an empty list is typed, not a byte array.
+
+        rclpy infers BYTE_ARRAY from an empty list, and a parameter file's ``[]`` arrives
+        unset: both are taken as the empty double array.
+        """
+        array = Parameter.Type.DOUBLE_ARRAY
+        override = self._parameter_overrides.get(name)    # rclpy has no public getter
+        empty = override is not None and (
+            override.type_ == Parameter.Type.NOT_SET
+            or (override.type_.name.endswith('_ARRAY') and len(override.value) == 0))
+        self.declare_parameter(name, array, descriptor, ignore_override=empty)
+        if not empty:
+            try:
+                self.get_parameter(name).value
+                return
+            except ParameterUninitializedException:
+                pass            # no override: the default
+        self.set_parameters([Parameter(name, array, [] if empty else list(default))])
 
     def _read_config(self):
         values = {name: self.get_parameter(name).value for name in PARAMETER_FIELDS}
@@ -370,7 +405,22 @@ class GraspPlannerNode(Node):
             return None, f'planning failed: {type(exc).__name__}: {exc}'
         if out is not None:
             self.stats.record_plan((time.perf_counter() - start) * 1e3, out.result)
+            if not out.result.feasible:
+                self._warn_infeasible(what, out, args[0])
         return out, None
+
+    def _warn_infeasible(self, what, out, config):
+        """Warn about a shape no grasp of the hand fits, once per shape and settings."""
+        key = (out.shape_key, config)
+        with self._lock:
+            seen = key in self._warned
+            self._warned[key] = True
+            self._warned.move_to_end(key)
+            while len(self._warned) > _WARNED_SHAPES:
+                self._warned.popitem(last=False)
+        if not seen and not self._stopping and self.context.ok():
+            self.get_logger().warning(
+                f'{what}: no feasible grasp, empty PoseArray published: {out.result.reason}')
 
     def _log(self, what, exc, log):
         """Log a failure in one line; silent once the node or its context is shutting down."""
@@ -433,7 +483,9 @@ class GraspPlannerNode(Node):
                 return
             self._published = ticket
             self._contacts_pub.publish(out.poses)
-            self._pose_pub.publish(out.pose)
+            if out.pose is not None:              # no hand pose without a feasible grasp
+                self._pose_pub.publish(out.pose)
+            self._candidates_pub.publish(out.candidates)
             if self._config.publish_markers:      # the current value: it may have changed
                 self._markers_pub.publish(out.markers)
 

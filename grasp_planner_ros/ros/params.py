@@ -26,7 +26,15 @@ values, description with units, read-only flag and the :class:`PlannerConfig` fi
 - the check of ``config/grasp_planner.yaml`` (``test/test_params.py``).
 
 So the node, the bag tool and :class:`PlannerConfig` accept and reject the same values.  The
-rules for fingers, friction and norm are the core's (:mod:`grasp_planner_ros.core.validation`).
+rules for fingers, friction and norm are the core's (:mod:`grasp_planner_ros.core.validation`),
+and those of the hand options (``min_opening`` ... ``candidates``, issue 15) are the core's
+:func:`~grasp_planner_ros.core.hand.check_hand`, called on each value alone and then on the
+whole config (:func:`hand_options`), so that every combination plan_grasp refuses is refused
+at start-up and on a parameter change.
+
+A ``double[]`` parameter (kind ``tuple``: ``support_plane``, ``approach``) is a tuple of
+floats in :class:`PlannerConfig`; on the bag tool's command line it is written
+``--support-plane=0,0,1,0`` (commas or spaces, brackets optional; ``''`` is empty).
 
 Values are checked as ROS parameters are: a double parameter takes ``1.0``, not ``1``
 (rclpy refuses an integer for a double).  Only :class:`PlannerConfig`, a Python object,
@@ -45,6 +53,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType)
 
 from ..core.errors import InvalidParameterError
+from ..core.hand import check_hand
 from ..core.outliers import DEFAULT_NEIGHBOURS, DEFAULT_STD_RATIO
 from ..core.tolerances import REL_PLANARITY
 from ..core.validation import (check_criterion, check_fingers, check_friction,
@@ -67,17 +76,23 @@ __all__ = [
     'add_parameter_options',
     'config_from_options',
     'parameter_table',
+    'hand_options',
+    'MAX_CANDIDATES',
 ]
 
 PACKAGE_NAME = 'grasp_planner_ros'
 
 _ROS_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
-              float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+              float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
+              tuple: ParameterType.PARAMETER_DOUBLE_ARRAY}
 #: Values of ``input_reliability``.
 INPUT_RELIABILITIES = ('reliable', 'best_effort')
 
 _TYPE_WORDS = {bool: 'true or false', int: 'an integer', float: 'a floating-point number',
-               str: 'a string'}
+               str: 'a string', tuple: 'a list of floating-point numbers'}
+
+#: Largest ``candidates``: the poses of one grasp_candidates PoseArray.
+MAX_CANDIDATES = 1000
 
 
 @dataclass(frozen=True)
@@ -89,8 +104,8 @@ class ParameterSpec:
     ----------
     name : str
         ROS parameter name.
-    kind : {bool, int, float, str}
-        Parameter type (float is a ROS double).
+    kind : {bool, int, float, str, tuple}
+        Parameter type (float is a ROS double, tuple a ROS double array).
     default : object
         Built-in default (``config/grasp_planner.yaml`` must repeat it).
     description : str
@@ -163,6 +178,8 @@ class ParameterSpec:
 
     def _typed(self, value, exact):
         kind = self.kind
+        if kind is tuple:
+            return self._typed_array(value, exact)
         if kind is float and not exact:
             ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
         elif kind is int:
@@ -175,6 +192,20 @@ class ParameterSpec:
                 hint = f' (write {value}.0, not {value})'
             raise self._rejected(value, f'must be {_TYPE_WORDS[kind]}{hint}')
         return kind(value)
+
+    def _typed_array(self, value, exact):
+        """Return a double array *value* as a tuple of floats (ints too unless *exact*)."""
+        def number(x):
+            if exact:
+                return isinstance(x, float)
+            return isinstance(x, numbers.Real) and not isinstance(x, bool)
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__') \
+                or not all(number(x) for x in value):
+            hint = ' (write 1.0, not 1)' if exact and hasattr(value, '__iter__') \
+                and not isinstance(value, (str, bytes)) \
+                and all(isinstance(x, numbers.Integral) for x in value) else ''
+            raise self._rejected(value, f'must be {_TYPE_WORDS[tuple]}{hint}')
+        return tuple(float(x) for x in value)
 
     def _rejected(self, value, reason):
         return InvalidParameterError(f'parameter {self.name}={value!r} rejected: {reason}')
@@ -227,7 +258,7 @@ class ParameterSpec:
     def parse(self, text):
         """Return the command-line *text* as a valid value, or raise ArgumentTypeError."""
         try:
-            value = self.kind(text)
+            value = _array_text(text) if self.kind is tuple else self.kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
                 f'{self.name} must be {_TYPE_WORDS[self.kind]}, got {text!r}') from None
@@ -251,6 +282,58 @@ class ParameterSpec:
                             metavar=metavar, help=help_text)
 
 
+def _array_text(text):
+    """Return the command-line text of a double array (``0,0,1,0``, ``[0 0 1 0]``) as a tuple."""
+    words = text.strip().strip('[]()').replace(',', ' ').split()
+    return tuple(float(w) for w in words)
+
+
+#: Each hand option checked alone by :func:`check_hand`, in a context where it is allowed:
+#: option -> (fingers, other options).
+_HAND_CONTEXT = {
+    'min_opening': (2, {}), 'max_opening': (2, {}), 'max_span': (3, {}),
+    'support_plane': (3, {}), 'clearance': (3, {'support_plane': (0.0, 0.0, 1.0, 0.0)}),
+    'torsional_friction': (2, {}), 'approach': (2, {}), 'candidates': (3, {}),
+}
+
+
+def _hand_rule(name):
+    """Return the schema rule of hand option *name*: the core's check_hand on it alone."""
+    fingers, others = _HAND_CONTEXT[name]
+
+    def rule(value):
+        check_hand(3, fingers, **others, **_hand_kwargs({name: value}))
+        return value
+    rule.__doc__ = f'Check {name} alone with grasp_planner_ros.core.hand.check_hand.'
+    return rule
+
+
+def _hand_kwargs(values):
+    """Map the node's "no limit" values (0, inf, empty) to plan_grasp's None."""
+    out = dict(values)
+    for name, none in (('min_opening', 0.0), ('max_opening', math.inf),
+                       ('max_span', math.inf), ('support_plane', ())):
+        if name in out and out[name] == none:
+            out[name] = None
+    return out
+
+
+#: PlannerConfig fields of the hand options, in plan_grasp's keyword names.
+_HAND_FIELDS = ('min_opening', 'max_opening', 'max_span', 'support_plane', 'clearance',
+                'torsional_friction', 'approach', 'candidates')
+
+
+def hand_options(config):
+    """
+    Return the hand keywords of :func:`~grasp_planner_ros.plan_grasp` for *config*.
+
+    No-limit values become None (``min_opening`` 0, ``max_opening`` and ``max_span`` inf,
+    an empty ``support_plane``); ``support_plane`` (a b c d, in the input's header frame)
+    and ``approach`` are tuples of floats.
+    """
+    return _hand_kwargs({name: getattr(config, name) for name in _HAND_FIELDS})
+
+
 def _check_frame_id(frame):
     if not frame.strip() or frame != frame.strip():
         raise InvalidParameterError('must be a non-empty frame name without surrounding spaces')
@@ -262,8 +345,9 @@ PARAMETERS = (
     ParameterSpec(
         'fingers', int, 3, field='fingers', choices=FINGER_COUNTS, rule=check_fingers,
         option=True,
-        description='Number of fingers: 2 (maximum chord, planar shapes only) or 3 '
-                    '(equilateral triangle or prism, by criterion).'),
+        description='Number of fingers: 2 (the maximum chord of a planar shape; of a solid, '
+                    'a parallel jaw: the longest double normal) or 3 (equilateral triangle or '
+                    'prism, by criterion).'),
     ParameterSpec(
         'friction_coefficient', float, 0.5, field='friction', minimum=MIN_FRICTION,
         rule=check_friction, rule_text='finite', option=True, aliases=('--friction',),
@@ -282,6 +366,54 @@ PARAMETERS = (
                     "circumscribing equilateral triangle or prism) or 'inscribed' (section "
                     '5.1, three fingers: largest inscribed equilateral triangle or prism, '
                     'best against moments within the grip plane).'),
+    ParameterSpec(
+        'min_opening', float, 0.0, field='min_opening', rule=_hand_rule('min_opening'),
+        rule_text='finite, >= 0, <= max_opening; fingers 2 only', option=True,
+        metavar='METRES',
+        description='Smallest jaw opening of a two-finger grasp: the chord between the '
+                    'contacts, input units (metres); 0.0 = no limit.'),
+    ParameterSpec(
+        'max_opening', float, math.inf, field='max_opening', rule=_hand_rule('max_opening'),
+        rule_text='>= 0, >= min_opening; fingers 2 only', option=True, metavar='METRES',
+        description='Largest jaw opening of a two-finger grasp, input units (metres); '
+                    '.inf = no limit.'),
+    ParameterSpec(
+        'max_span', float, math.inf, field='max_span', rule=_hand_rule('max_span'),
+        rule_text='> 0; fingers 3 only', option=True, metavar='METRES',
+        description='Longest distance between two fingertips of a three-finger hand: it '
+                    "bounds the contact triangle's longest side, input units (metres); "
+                    '.inf = no limit.'),
+    ParameterSpec(
+        'support_plane', tuple, (), field='support_plane', rule=_hand_rule('support_plane'),
+        rule_text='empty or 4 finite numbers, (a, b, c) not zero', option=True,
+        metavar='A,B,C,D',
+        description='Plane a x + b y + c z + d = 0 the object stands on, in the frame of '
+                    "the input message's header (shape_msgs/Plane's convention), the object "
+                    'on its positive side; every contact lies clearance above it. '
+                    '[] = no plane.'),
+    ParameterSpec(
+        'clearance', float, 0.0, field='clearance', rule=_hand_rule('clearance'),
+        rule_text='finite, >= 0; needs a support_plane when > 0', option=True,
+        metavar='METRES',
+        description='Distance every contact keeps above support_plane, input units '
+                    '(metres).'),
+    ParameterSpec(
+        'torsional_friction', float, 0.0, field='torsional_friction',
+        rule=_hand_rule('torsional_friction'), rule_text='finite, >= 0', option=True,
+        metavar='METRES',
+        description='Soft-finger torsional friction coefficient of a parallel-jaw grasp of a '
+                    'solid: the torque a contact resists about its normal is at most this '
+                    'times its normal force, input units of length (metres).'),
+    ParameterSpec(
+        'approach', tuple, (0.0, 0.0, -1.0), field='approach', rule=_hand_rule('approach'),
+        rule_text='3 finite numbers, not all zero', option=True, metavar='X,Y,Z',
+        description='Preferred direction the hand moves in to reach the object, input '
+                    'header frame (parallel-jaw grasps of solids); [0, 0, -1] = top-down.'),
+    ParameterSpec(
+        'candidates', int, 1, field='candidates', minimum=1, maximum=MAX_CANDIDATES,
+        rule=_hand_rule('candidates'), option=True, metavar='K',
+        description='Number of ranked distinct grasps published on grasp_candidates, best '
+                    'first (1: the optimum only).'),
     ParameterSpec(
         'mesh_frame_id', str, 'base_link', field='mesh_frame_id', rule=_check_frame_id,
         rule_text='non-empty, no surrounding spaces', option=True, metavar='FRAME',
@@ -364,6 +496,12 @@ def _validate_config(config):
         check_criterion(config.criterion, config.fingers)
     except InvalidParameterError as exc:
         raise SCHEMA['criterion']._rejected(config.criterion, str(exc)) from None
+    try:
+        # The planner's own check of the hand options with fingers and criterion (the
+        # plane is the node's four numbers: a 3-D check).
+        check_hand(3, config.fingers, criterion=config.criterion, **hand_options(config))
+    except InvalidParameterError as exc:
+        raise InvalidParameterError(f'hand parameters rejected: {exc}') from None
 
 
 def _config_docstring():
@@ -425,8 +563,13 @@ def config_from_parameters(values, base=None):
 
 
 def parameters_from_config(config):
-    """Return the ROS parameter values of *config* as a dict (inverse of the above)."""
-    return {name: getattr(config, attr) for name, attr in PARAMETER_FIELDS.items()}
+    """
+    Return the ROS parameter values of *config* as a dict (inverse of the above).
+
+    A double array is a list, as rclpy and a parameter file give it.
+    """
+    return {name: list(value) if isinstance(value, tuple) else value
+            for name, value in ((n, getattr(config, a)) for n, a in PARAMETER_FIELDS.items())}
 
 
 def default_config():
@@ -527,14 +670,20 @@ def _range_text(spec):
     return '; '.join(parts) or 'any'
 
 
+def _array_words(values):
+    return '[' + ', '.join(f'{v:g}' for v in values) + ']'
+
+
 def parameter_table():
     """Return the Markdown table of every parameter (docs/node.md holds it verbatim)."""
     rows = ['| parameter | type | default | rule | read-only | description |',
             '|---|---|---|---|---|---|']
     for spec in PARAMETERS:
         default = repr(spec.default) if spec.kind is str else str(spec.default).lower() \
-            if spec.kind is bool else f'{spec.default:g}'
-        rows.append(f'| `{spec.name}` | {spec.kind.__name__} | `{default}` | '
+            if spec.kind is bool else _array_words(spec.default) if spec.kind is tuple \
+            else f'{spec.default:g}'
+        kind = 'double[]' if spec.kind is tuple else spec.kind.__name__
+        rows.append(f'| `{spec.name}` | {kind} | `{default}` | '
                     f'{_range_text(spec)} | {"yes" if spec.read_only else "no"} | '
                     f'{spec.description} |')
     return '\n'.join(rows) + '\n'

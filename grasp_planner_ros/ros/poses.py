@@ -17,17 +17,18 @@ Poses as messages: finger frames (``grasp_contacts``) and the hand pose (``grasp
 
 Finger poses: position = contact point, +x along the finger's push direction (the inward
 normal), +z along the grip-plane normal, +y = z cross x.  The hand pose is
-:func:`grasp_planner_ros.core.pose.hand_frame`.  Rotations go through the core's
-quaternion functions (:mod:`grasp_planner_ros.core.pose`).
+:func:`grasp_planner_ros.core.pose.hand_frame`; the ranked alternatives
+(``grasp_candidates``) are a PoseArray of such hand poses, best first.  Rotations go
+through the core's quaternion functions (:mod:`grasp_planner_ros.core.pose`).
 """
 
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion
 import numpy as np
 
 from ..core.pose import frame_from_axes, matrix_from_quaternion, quaternion_from_matrix
 
 __all__ = ['pose_from_frame', 'pose_from_quaternion', 'frame_from_pose', 'grasp_from_poses',
-           'finger_frame', 'hand_pose']
+           'finger_frame', 'hand_pose', 'candidate_poses']
 
 
 def pose_from_quaternion(position, quaternion):
@@ -62,6 +63,22 @@ def hand_pose(result, header):
     """Return the ``geometry_msgs/PoseStamped`` of ``result.grasp_pose`` in *header*'s frame."""
     position, quaternion = result.grasp_pose
     return PoseStamped(header=header, pose=pose_from_quaternion(position, quaternion))
+
+
+def candidate_poses(result, header):
+    """
+    Return the ``geometry_msgs/PoseArray`` of the hand poses of *result*'s ranked grasps.
+
+    ``result.candidates`` best first (its first is *result* itself), or *result* alone when
+    no alternatives were asked for; empty when *result* is infeasible.  Each grasp must be in
+    *header*'s frame with its grip normal (``prism_axis``), as the node's results are.
+    """
+    msg = PoseArray(header=header)
+    if not result.feasible:
+        return msg
+    for grasp in result.candidates or (result,):
+        msg.poses.append(pose_from_quaternion(*grasp.grasp_pose))
+    return msg
 
 
 def finger_frame(push, grip_normal):
