@@ -19,13 +19,12 @@ import math
 import subprocess
 import sys
 
+from grasp_planner_ros import InvalidParameterError, make_primitive, plan_grasp
+from grasp_planner_ros.core.hand import check_hand, contact_distance
 import numpy as np
 import pytest
 
-from grasp_planner_ros import InvalidParameterError, make_primitive, plan_grasp
-from grasp_planner_ros.core.hand import check_hand, contact_distance
-
-#: A rectangle 4 x 2 with one corner cut: its double normals are easy to list by hand.
+#: A 4 x 2 rectangle: its double normals are easy to list by hand.
 RECT = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [0.0, 2.0]])
 
 

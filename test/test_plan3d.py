@@ -20,7 +20,7 @@ from pathlib import Path
 import subprocess
 import sys
 
-from grasp_planner_ros import (DegenerateShapeError, InvalidParameterError, InvalidShapeError,
+from grasp_planner_ros import (DegenerateShapeError, InvalidShapeError,
                                plan_grasp, ShapeLoadError)
 from grasp_planner_ros.core import prism
 from grasp_planner_ros.core.prism import boxes
