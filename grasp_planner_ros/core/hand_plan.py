@@ -34,7 +34,7 @@ from .result import frozen_array, GraspResult
 __all__ = ['plan_planar_limited', 'plan_solid_limited']
 
 
-def _ranked(results, sols, k):
+def _ranked(results, k):
     """Return the best result, carrying the ranked list when more than one was asked for."""
     best = results[0]
     if k > 1:
@@ -69,7 +69,7 @@ def plan_planar_limited(pts2, noise, fingers, mu, norm, hand, start, to_world, f
             extra['prism_axis'] = axis
         results.append(finish(dimension, fingers, mu, norm, cand.contacts, cand.normals,
                               extra, start, to_world))
-    return _ranked(results, sols, hand.candidates)
+    return _ranked(results, hand.candidates)
 
 
 def _bound(sols, rank, cand):
@@ -101,7 +101,7 @@ def plan_solid_limited(hull, centre, fingers, mu, norm, hand, start):
                           hull.shape[0], start)
     results = [build(cand, centre, mu, norm, hand, hull.shape[0], _bound(sols, rank, cand),
                      start) for rank, cand in enumerate(sols.grasps)]
-    return _ranked(results, sols, hand.candidates)
+    return _ranked(results, hand.candidates)
 
 
 def _prism_result(cand, centre, mu, norm, hand, hull_count, bound, start):

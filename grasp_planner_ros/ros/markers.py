@@ -96,25 +96,15 @@ def grasp_markers(result, contacts, rotations, center, grip_normal, header, scal
     """
     size = _marker_size(result, scale)
     items = clear_markers(header).markers
-    items += [_arrow(header, k, c, r, size) for k, (c, r) in enumerate(zip(contacts, rotations))]
-    items.append(_outline(header, result, contacts, rotations, center, size))
-    dot = _marker(header, Marker.SPHERE, _ID_CENTER, _YELLOW)
-    dot.pose.position = _point(center)
-    dot.scale.x = dot.scale.y = dot.scale.z = _SPHERE * size
-    items.append(dot)
-    text = _marker(header, Marker.TEXT_VIEW_FACING, _ID_TEXT, _WHITE)
-    text.pose.position = _point(center + _TEXT_LIFT * size * grip_normal)
-    text.scale.z = _TEXT_HEIGHT * size
-    text.text = _label(result)
-    items.append(text)
+    items += _one_grasp(header, size, result, contacts, rotations, center, grip_normal,
+                        _label(result))
     for rank, alt in enumerate(alternatives() if alternatives else (), start=1):
         items += _ranked(header, rank, size, *alt)
     return MarkerArray(markers=items)
 
 
-def _ranked(header, rank, size, result, contacts, rotations, center, grip_normal):
-    """Return the faded markers of the alternative of *rank*, ids from rank * RANK_IDS."""
-    base, alpha = rank * RANK_IDS, rank_alpha(rank)
+def _one_grasp(header, size, result, contacts, rotations, center, grip_normal, words):
+    """Return one grasp's markers: finger arrows, outline, center of grip and a text."""
     items = [_arrow(header, k, c, r, size) for k, (c, r) in enumerate(zip(contacts, rotations))]
     items.append(_outline(header, result, contacts, rotations, center, size))
     dot = _marker(header, Marker.SPHERE, _ID_CENTER, _YELLOW)
@@ -124,8 +114,16 @@ def _ranked(header, rank, size, result, contacts, rotations, center, grip_normal
     text = _marker(header, Marker.TEXT_VIEW_FACING, _ID_TEXT, _WHITE)
     text.pose.position = _point(center + _TEXT_LIFT * size * grip_normal)
     text.scale.z = _TEXT_HEIGHT * size
-    text.text = f'#{rank}  Q1={result.q1:.4g}'
+    text.text = words
     items.append(text)
+    return items
+
+
+def _ranked(header, rank, size, result, contacts, rotations, center, grip_normal):
+    """Return the faded markers of the alternative of *rank*, ids from rank * RANK_IDS."""
+    base, alpha = rank * RANK_IDS, rank_alpha(rank)
+    items = _one_grasp(header, size, result, contacts, rotations, center, grip_normal,
+                       f'#{rank}  Q1={result.q1:.4g}')
     for item in items:
         item.id += base
         item.color.a = alpha
