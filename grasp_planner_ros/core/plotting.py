@@ -176,7 +176,7 @@ def _plot_spatial(plt, shape, result):
                 label='prism cross-section: ' + label)
     else:
         ax.plot(contacts[:, 0], contacts[:, 1], contacts[:, 2], '-', color='#c0392b', lw=2,
-                label='maximum chord')
+                label='parallel jaw: double normal')
     for c, n in zip(contacts, pushes):
         tail = c - 0.25 * span * n
         ax.quiver(tail[0], tail[1], tail[2], *(0.25 * span * n), color='#27ae60', lw=2)
