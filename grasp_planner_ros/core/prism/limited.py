@@ -61,7 +61,7 @@ from .boxes import root_boxes, ROOT_GRID, symmetry_group
 from .enumeration import procrustes_value, triple_frame
 from .solver import max_circumscribing_prism
 from ..errors import InvalidParameterError
-from ..hand import Candidate, ContactLimits, select_distinct, Solutions, triangle_span
+from ..hand import Candidate, ContactLimits, select_distinct, Solutions
 from ..tolerances import REL_BOUND_ROUNDING, REL_LIMITED_GAP
 from ..validation import as_point_array
 
@@ -101,6 +101,7 @@ class _Context:
         self.dist = None            # the hull's pairwise distances, when a span is set
         if self.span_active and len(hull) <= _DIST_MAX:
             self.dist = np.linalg.norm(hull[:, None] - hull[None], axis=-1)
+        self.kernel = lb.kernel(self)
 
     def offer(self, value, frame, triple, polished=False):
         """Keep a real frame with a feasible support triple when it beats the incumbent."""
@@ -143,8 +144,8 @@ def _roots(ctx):
 def _look(ctx, box, closed):
     """Take the box's real lower bounds: its centre and its self-supporting triples."""
     sup = box['support']
-    contacts = ctx.pts[sup]
-    if ctx.limits.feasible(contacts[None])[0]:
+    if (ctx.best is None or box['value'] > ctx.best[0]) and ctx.allowed[sup].all() \
+            and ctx.limits.feasible(ctx.pts[sup][None])[0]:
         ctx.offer(box['value'], box['frame'], sup)
     if box['small'] and box['triple'] is not None:
         _self_supporting(ctx, box['triple'], closed)
@@ -152,7 +153,7 @@ def _look(ctx, box, closed):
 
 def _self_supporting(ctx, triple, seen):
     """Return (P, frame) of the triple when it is self-supporting and feasible, else None."""
-    key = tuple(sorted(int(i) for i in triple))
+    key = tuple(sorted(triple.tolist() if isinstance(triple, np.ndarray) else triple))
     if key in seen:
         return seen[key]
     seen[key] = None
@@ -177,8 +178,9 @@ def _optimum(ctx):
             evaluated += 1
             if box is None:
                 continue
-            if np.all(ctx.allowed[box['support']]):
-                ctx.span_hit = min(ctx.span_hit, float(triangle_span(ctx.pts[box['support']])))
+            if ctx.span_active and box['sup_span'] < ctx.span_hit \
+                    and ctx.allowed[box['support']].all():
+                ctx.span_hit = box['sup_span']
             if box['bound'] == -np.inf:
                 lows['span_lo'] = min(lows['span_lo'], box['span_lo'])
                 lows['height_hi'] = max(lows['height_hi'], box['height_hi'])
@@ -249,7 +251,7 @@ def _candidate(ctx, value, frame, triple, side=None):
 
 def _local_maxima(ctx, first, k, separation):
     """Return the k distinct candidates: ``first`` then the self-supporting triples."""
-    heap, count, seen = [], itertools.count(), {}
+    heap, count, seen, found = [], itertools.count(), {}, []
     pending, evaluated = list(_roots(ctx)), 0
     ctx.floor = None                # no lower-bound prune: every local maximum counts
     while True:
@@ -259,15 +261,17 @@ def _local_maxima(ctx, first, k, separation):
             if box is None or box['bound'] == -np.inf:
                 continue
             lists = box['lists']
-            if np.prod([len(x) for x in lists]) <= _CLOSE_TRIPLES or box['half'] < 1e-9:
-                for triple in itertools.product(*lists):
-                    _self_supporting(ctx, triple, seen)
+            if len(lists[0]) * len(lists[1]) * len(lists[2]) <= _CLOSE_TRIPLES \
+                    or box['half'] < 1e-9:
+                for triple in itertools.product(*(lst.tolist() for lst in lists)):
+                    known = len(seen)
+                    res = _self_supporting(ctx, triple, seen)
+                    if res is not None and len(seen) > known and len(set(triple)) == 3:
+                        found.append((tuple(sorted(triple)), res))
                 continue
             heapq.heappush(heap, (-box['bound'], next(count), box))
         top = -heap[0][0] if heap else -math.inf
-        ranked = sorted((v for v in seen.items() if v[1] is not None and v[1][0] >= top
-                         and len(set(v[0])) == 3),
-                        key=lambda item: -item[1][0])
+        ranked = sorted((v for v in found if v[1][0] >= top), key=lambda item: -item[1][0])
         cands = [first] + [_candidate(ctx, val, frame, key) for key, (val, frame) in ranked]
         chosen = select_distinct(cands, k, separation)
         if len(chosen) == k or not heap or evaluated >= MAX_BOXES:

@@ -40,12 +40,9 @@ from scipy.optimize import minimize
 
 from . import _limited
 from ._boxes import in_domain
-from ._closed_forms import rotation_of
-from .enumeration import procrustes_value
 from ..tolerances import REL_BOUND_ROUNDING
 
-__all__ = ['E3', 'SMALL', 'evaluate', 'meeting_point', 'refine',
-           'support_gaps']
+__all__ = ['E3', 'SMALL', 'evaluate', 'kernel', 'meeting_point', 'refine', 'support_gaps']
 
 _SQRT3 = math.sqrt(3.0)
 #: Unit face normals e_k (3, 3) of the identity frame.
@@ -93,139 +90,41 @@ def _rotation(r):
     return np.eye(3) + math.sin(angle) * cross + (1.0 - math.cos(angle)) * (cross @ cross)
 
 
-def _distances(ctx, a, b):
-    """Return the distances (len(a), len(b)) between hull vertices a and b."""
-    if ctx.dist is not None:
-        return ctx.dist[np.ix_(a, b)]
-    return np.linalg.norm(ctx.pts[a][:, None] - ctx.pts[b][None], axis=-1)
-
-
-def _pair_bound(ctx, lists, ubs):
-    """
-    Return (bound, span_lo) of too many candidate triples, from their pairs.
-
-    A feasible triple has each pair within the span, so the bound is the least over the
-    pairs (of at most ``PAIR_MAX`` candidate pairs) of the best span-feasible pair's sum
-    plus the third face's best; a triple's span is at least every pair's least distance.
-    """
-    best = sum(float(u.max()) for u in ubs)
-    span_lo = 0.0
-    if not ctx.span_active:
-        return best, span_lo
-    for i, j in ((0, 1), (1, 2), (0, 2)):
-        if len(lists[i]) * len(lists[j]) > PAIR_MAX:
-            continue
-        dist = _distances(ctx, lists[i], lists[j])
-        span_lo = max(span_lo, float(dist.min()))
-        pair = np.where(ctx.limits.span_ok(dist), ubs[i][:, None] + ubs[j][None], -np.inf)
-        rest = float(ubs[3 - i - j].max())
-        best = min(best, float(pair.max()) + rest)
-    return best, span_lo
-
-
-def _best_triple(ctx, lists, ubs):
-    """
-    Return (bound, triple or None, span_lo, height_hi) of the feasible candidate triples.
-
-    ``bound`` is the best sum of bounds over the feasible candidate triples (-inf: none;
-    the span relaxed when there are too many to score), ``triple`` attains it (None when
-    relaxed), ``span_lo`` the least span of the plane-allowed triples (0 when relaxed) and
-    ``height_hi`` the most the lowest contact of any candidate triple rises above the plane.
-    """
-    if not all(len(lst) for lst in lists):
-        return -np.inf, None, np.inf, -np.inf
-    height_hi = min(float(ctx.heights[lst].max()) for lst in lists)
-    keep = [ctx.allowed[lst] for lst in lists]
-    if not all(np.any(m) for m in keep):
-        return -np.inf, None, np.inf, height_hi
-    lists = [lst[m] for lst, m in zip(lists, keep)]
-    ubs = [u[m] for u, m in zip(ubs, keep)]
-    if len(lists[0]) * len(lists[1]) * len(lists[2]) > TRIPLE_MAX:
-        bound, span_lo = _pair_bound(ctx, lists, ubs)
-        return bound, None, span_lo, height_hi
-    total = ubs[0][:, None, None] + ubs[1][None, :, None] + ubs[2][None, None, :]
-    if total.size <= PROCRUSTES_MAX:
-        # No frame beats a triple's Procrustes value (its maximum over all of SO(3)).
-        total = np.minimum(total, procrustes_value(ctx.pts[lists[0]][:, None, None],
-                                                   ctx.pts[lists[1]][None, :, None],
-                                                   ctx.pts[lists[2]][None, None, :]))
-    span_lo = 0.0
-    if ctx.span_active:
-        side = [_distances(ctx, lists[i], lists[j]) for i, j in ((0, 1), (1, 2), (0, 2))]
-        spans = np.maximum(np.maximum(side[0][:, :, None], side[1][None]),
-                           side[2][:, None, :])
-        span_lo = float(spans.min())
-        total = np.where(ctx.limits.span_ok(spans), total, -np.inf)
-    flat = int(np.argmax(total))
-    best = float(total.flat[flat])
-    if best == -np.inf:
-        return best, None, span_lo, height_hi
-    i, j, k = np.unravel_index(flat, total.shape)
-    return best, np.array([lists[0][i], lists[1][j], lists[2][k]]), span_lo, height_hi
-
-
-def _drop(ctx, lists, ubs, small):
-    """
-    Drop the candidates that cannot matter from the lists and their bounds.
-
-    Those with an empty region (short lists), and, with ``ctx.floor`` set, those whose
-    bound no triple through them lifts to the floor.
-    """
-    keep = [np.isfinite(u) for u in ubs] if small else [np.ones(len(u), bool) for u in ubs]
-    if ctx.floor is not None:
-        tops = [float(u[ctx.allowed[lst]].max(initial=-np.inf)) for u, lst in zip(ubs, lists)]
-        for k in range(3):
-            rest = sum(tops) - tops[k]
-            keep[k] &= ubs[k] + rest >= ctx.floor - 3.0 * ctx.abs_tol
-    return [lst[m] for lst, m in zip(lists, keep)], [u[m] for u, m in zip(ubs, keep)]
-
-
 def evaluate(ctx, centre, half, parents):
     """
     Return the evaluated box (dict) of rotation vectors centre +- half, or None.
 
     None when the box misses the fundamental domain of SO(3) / D3; a box holding no
-    feasible frame has ``bound`` -inf, ``span_lo`` and ``height_hi`` (see
-    :func:`_best_triple`).  ``parents`` are the parent's three candidate lists.  Otherwise
-    the dict holds ``bound`` (certified), ``lists``, ``triple`` (the best feasible
-    candidate triple or None),
-    ``frame``, ``small`` and the centre's support triple ``support`` and value ``value``.
+    feasible frame has ``bound`` -inf, ``span_lo`` (the least span of its plane-allowed
+    candidate triples; 0 when the span is relaxed) and ``height_hi`` (the most the lowest
+    contact of a candidate triple rises above the plane).  ``parents`` are the parent's
+    three candidate lists.  Otherwise the dict holds ``bound`` (certified), ``lists``,
+    ``triple`` (the best feasible candidate triple or None), ``frame``, ``small`` and the
+    centre's support triple ``support`` and value ``value``.  The work is compiled
+    (:class:`._limited.Kernel`): the candidate lists, their bounds for the shift at the
+    centre's meeting point and at the incumbent's tie point, the drop of the candidates no
+    triple lifts to ``ctx.floor``, and the best feasible candidate triple (all of them
+    scored when at most ``TRIPLE_MAX``, the Procrustes cap when at most
+    ``PROCRUSTES_MAX``; else the span relaxed to the pairs of at most ``PAIR_MAX``).
     """
-    frame = np.empty((3, 3))
-    rotation_of(centre[0], centre[1], centre[2], frame)
-    d = min(math.pi, _SQRT3 * half)
-    if not in_domain(centre[0], centre[1], centre[2], frame, d, ctx.d3):
-        return None
-    dirs = E3 @ frame.T
-    sup = np.argmax(ctx.pts @ dirs.T, axis=0)
-    shifts = [meeting_point(ctx.pts[sup], dirs)]
-    if ctx.t_star is not None:
-        shifts.append(ctx.t_star)
-    buf = np.empty(max(len(lst) for lst in parents), dtype=np.int64)
-    lists = []
-    for k, lst in enumerate(parents):
-        count = _limited.face_lists(ctx.pts, lst, shifts[0], dirs[k], d, ctx.abs_tol, buf)
-        lists.append(buf[:count].copy())
-    small = max(len(lst) for lst in lists) <= SMALL
-    bound, triple = np.inf, None
-    for s, t in enumerate(shifts):
-        ubs = []
-        for k, lst in enumerate(lists):
-            ubs.append(np.empty(len(lst)))
-            _limited.face_bounds(ctx.pts, lst, t, dirs[k], d, small, _CONE_TOL, ubs[-1])
-        if s == 0:
-            lists, ubs = _drop(ctx, lists, ubs, small)
-        value, best_t, span_lo, height_hi = _best_triple(ctx, lists, ubs)
-        if s == 0:
-            triple = best_t
-        bound = min(bound, value)
-        if bound == -np.inf:
-            return {'bound': bound, 'span_lo': span_lo, 'height_hi': height_hi,
-                    'support': sup}
-    bound += REL_BOUND_ROUNDING * (abs(bound) + 3.0 * ctx.radius) + 3.0 * ctx.abs_tol
-    value = float(sum(ctx.pts[sup[k]] @ dirs[k] for k in range(3)))
-    return {'bound': bound, 'lists': lists, 'triple': triple, 'frame': frame, 'small': small,
-            'support': sup, 'value': value, 'centre': centre, 'half': half}
+    box = ctx.kernel.evaluate(centre, half, parents, ctx.t_star, ctx.floor is not None,
+                              0.0 if ctx.floor is None else ctx.floor)
+    if box is not None and box['bound'] > -np.inf:
+        bound = box['bound']
+        box['bound'] = bound + REL_BOUND_ROUNDING * (abs(bound) + 3.0 * ctx.radius) \
+            + 3.0 * ctx.abs_tol
+    return box
+
+
+def kernel(ctx):
+    """Return the compiled box evaluator (:class:`._limited.Kernel`) of a search context."""
+    return _limited.Kernel(
+        ctx.pts, np.ascontiguousarray(ctx.pts.T),
+        ctx.dist if ctx.dist is not None else np.empty((0, 0)),
+        np.ascontiguousarray(ctx.allowed, dtype=np.uint8),
+        np.ascontiguousarray(ctx.heights, dtype=np.float64), ctx.d3, in_domain, ctx.abs_tol,
+        SMALL, _CONE_TOL, ctx.span_active, ctx.limits.max_span + ctx.limits.slack,
+        TRIPLE_MAX, PROCRUSTES_MAX, PAIR_MAX)
 
 
 def support_gaps(pts, triple, frame):
