@@ -167,10 +167,10 @@ class SpunPlanner:
             raise AssertionError('planner not discovered')
 
     def close(self):
-        """Stop the executor, destroy the node, join the thread."""
+        """Stop the executor, join its thread, then destroy the node it no longer spins."""
         self._executor.shutdown(timeout_sec=TIMEOUT)
-        self.node.destroy_node()
         self._thread.join(TIMEOUT)
+        self.node.destroy_node()
 
 
 class Probe(Node):
