@@ -510,7 +510,8 @@ def test_interrupted_run_leaves_no_output(tmp_path, sig):
     _, err = proc.communicate(timeout=PROCESS_TIMEOUT_S)
     assert not (tmp_path / 'out').exists()
     if sig == signal.SIGINT:
-        assert proc.returncode == 130 and 'interrupted' in err and 'Traceback' not in err
+        assert proc.returncode == 130 and 'interrupted' in err and 'Traceback' not in err, (
+            proc.returncode, err[-2000:])
         assert partials(tmp_path) == []
     else:
         # Killed outright, a run leaves only its hidden partial directory, never

@@ -129,6 +129,11 @@ def test_candidates_are_ranked_distinct_and_led_by_the_optimum():
     for i, a in enumerate(ranked.candidates):
         for b in ranked.candidates[:i]:
             assert contact_distance(a.contacts, b.contacts) >= 0.1 * radius * (1 - 1e-12)
+    # The bound is over all feasible grasps: it certifies the best, not the alternatives.
+    assert ranked.certified and ranked.upper_bound == pytest.approx(best.outer_side)
+    for alt in ranked.candidates[1:]:
+        assert alt.upper_bound == ranked.upper_bound
+        assert alt.certified == (alt.outer_side >= ranked.outer_side * (1 - 1e-9))
     data = ranked.to_dict()
     assert len(data['candidates']) == len(sizes) and 'candidates' not in data['candidates'][0]
 

@@ -61,8 +61,8 @@ def plan_planar_limited(pts2, noise, fingers, mu, norm, hand, start, to_world, f
         return infeasible(dimension, fingers, mu, norm, 'circumscribed', sols.reason,
                           hull.shape[0], start)
     results = []
-    for rank, cand in enumerate(sols.grasps):
-        extra = {'hull_vertices': hull.shape[0], 'upper_bound': _bound(sols, rank, cand)}
+    for cand in sols.grasps:
+        extra = {'hull_vertices': hull.shape[0], 'upper_bound': _bound(sols)}
         if fingers == 3:
             extra['outer_side'] = cand.extra.get('outer_side', cand.size)
         if axis is not None:
@@ -72,11 +72,15 @@ def plan_planar_limited(pts2, noise, fingers, mu, norm, hand, start, to_world, f
     return _ranked(results, hand.candidates)
 
 
-def _bound(sols, rank, cand):
-    """Return the certified bound of the best grasp, and each alternative's own size."""
-    if rank == 0 and sols.upper_bound is not None:
-        return max(float(sols.upper_bound), float(cand.size))
-    return float(cand.size)
+def _bound(sols):
+    """
+    Return the certified bound on the best feasible size, shared by every ranked grasp.
+
+    ``upper_bound`` bounds the optimum over all feasible grasps, so an alternative smaller
+    than the best is (rightly) not ``certified``.
+    """
+    best = float(sols.grasps[0].size)
+    return best if sols.upper_bound is None else max(float(sols.upper_bound), best)
 
 
 def plan_solid_limited(hull, centre, fingers, mu, norm, hand, start):
@@ -99,8 +103,8 @@ def plan_solid_limited(hull, centre, fingers, mu, norm, hand, start):
     if not sols.grasps:
         return infeasible(3, fingers, mu, norm, 'circumscribed', sols.reason,
                           hull.shape[0], start)
-    results = [build(cand, centre, mu, norm, hand, hull.shape[0], _bound(sols, rank, cand),
-                     start) for rank, cand in enumerate(sols.grasps)]
+    results = [build(cand, centre, mu, norm, hand, hull.shape[0], _bound(sols), start)
+               for cand in sols.grasps]
     return _ranked(results, hand.candidates)
 
 
