@@ -25,8 +25,8 @@ M = sum_k v_k e_k^T, from numpy's SVD (the 3-D exchange of maxima).
 
 import numpy as np
 
-__all__ = ['chord_oracle', 'prism_oracle', 'triangle_oracle', 'random_convex',
-           'random_star']
+__all__ = ['chord_oracle', 'min_width_oracle', 'prism_oracle', 'triangle_oracle',
+           'random_convex', 'random_star']
 
 #: Face normals' in-plane parts e_k = (cos 2 pi k / 3, sin 2 pi k / 3), (3, 2).
 _E2 = np.array([[np.cos(2.0 * np.pi * k / 3.0), np.sin(2.0 * np.pi * k / 3.0)]
@@ -38,6 +38,18 @@ def chord_oracle(points):
     p = np.asarray(points, dtype=np.float64)
     diff = p[:, None, :] - p[None, :, :]
     return float(np.sqrt(np.max(np.einsum('ijk,ijk->ij', diff, diff))))
+
+
+def min_width_oracle(points):
+    """Least width of a polygon (n, 2) over its hull's edges: no double normal is shorter."""
+    from scipy.spatial import ConvexHull
+    p = np.asarray(points, dtype=np.float64)
+    hull = p[ConvexHull(p).vertices]
+    widths = []
+    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
+        edge = (b - a) / np.linalg.norm(b - a)
+        widths.append(np.ptp((hull - a) @ np.array([-edge[1], edge[0]])))
+    return float(min(widths))
 
 
 def triangle_oracle(points):

@@ -20,8 +20,8 @@ from grasp_planner_ros import plan_grasp
 from grasp_planner_ros.cli import main as cli_main
 from grasp_planner_ros.ros.bagio import POLYGON_TYPE
 import numpy as np
+from oracles import min_width_oracle
 from rclpy.serialization import deserialize_message, serialize_message
-from scipy.spatial import ConvexHull
 from visualization_msgs.msg import Marker, MarkerArray
 
 
@@ -32,16 +32,6 @@ def _polygon(rng, count=12):
     return pts.astype(np.float32).astype(np.float64)
 
 
-def _min_width(pts):
-    """Brute force: least width over the hull's edges (no double normal is shorter)."""
-    hull = pts[ConvexHull(pts).vertices]
-    widths = []
-    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
-        edge = (b - a) / np.linalg.norm(b - a)
-        widths.append(np.ptp((hull - a) @ np.array([-edge[1], edge[0]])))
-    return min(widths)
-
-
 def _diameter(pts):
     return max(np.linalg.norm(p - q) for p in pts for q in pts)
 
@@ -50,8 +40,8 @@ def test_bag_candidates_and_max_opening(tmp_path, capsys):
     rng = np.random.default_rng(31)
     small, large = _polygon(rng), 3.0 * _polygon(rng)
     # An opening every double normal of the small polygon fits, none of the large one.
-    limit = float(0.5 * (_diameter(small) + _min_width(large)))
-    assert _diameter(small) < limit < _min_width(large)
+    limit = float(0.5 * (_diameter(small) + min_width_oracle(large)))
+    assert _diameter(small) < limit < min_width_oracle(large)
     stamps = [1_000, 2_000, 3_000, 4_000]
     shapes = [small, large, large, small]
     records = [Record(POLYGON_TOPIC, POLYGON_TYPE, t,

@@ -26,6 +26,7 @@ from grasp_planner_ros.ros.conversions import mesh_from_arrays, polygon_from_poi
 from grasp_planner_ros.ros.markers import RANK_IDS
 from grasp_planner_ros.ros.node import GraspPlannerNode, OUTPUT_QOS
 import numpy as np
+from oracles import min_width_oracle
 from proc_helpers import interrupt
 from rcl_interfaces.msg import Log
 from rclpy.exceptions import ParameterException
@@ -46,17 +47,6 @@ def _polygon(rng, count=14):
     radii = rng.uniform(0.8, 1.2, count)
     pts = np.column_stack([radii * np.cos(angles), 0.6 * radii * np.sin(angles)])
     return pts.astype(np.float32).astype(np.float64)
-
-
-def _min_width(pts):
-    """Return the polygon's least width over its hull edges (no double normal is shorter)."""
-    hull = pts[ConvexHull(pts).vertices]
-    widths = []
-    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
-        edge = (b - a) / np.linalg.norm(b - a)
-        normal = np.array([-edge[1], edge[0]])
-        widths.append(np.ptp((hull - a) @ normal))
-    return min(widths)
 
 
 def _pose_tuple(pose):
@@ -113,7 +103,7 @@ def _warnings(logs, node_name, text):
 
 def test_no_feasible_grasp_is_an_answer(start):
     pts = _polygon(np.random.default_rng(23))
-    limit = 0.5 * _min_width(pts)      # below every double normal
+    limit = 0.5 * min_width_oracle(pts)      # below every double normal
     node, probe = start(fingers=2, max_opening=limit)
     logs = probe.collect(Log, '/rosout', QoSProfile(depth=100))
     candidates = probe.collect(PoseArray, 'grasp_candidates', OUTPUT_QOS)
