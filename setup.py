@@ -35,6 +35,9 @@ ROS_WHEELS = [
     'ros-jazzy-rmw-fastrtps-cpp',
 ]
 
+# The batch command's table format and distributed engine.
+BATCH = ['pyarrow>=14', 'dask[distributed]>=2024.1']
+
 # The 3-D search's kernels, compiled when the package is built (never at run time).  One
 # .pyx per search; the closed forms they share are cimported from _closed_forms.pxd.
 KERNELS = ['_closed_forms', '_ascent', '_enumeration', '_pruned', '_boxes', '_band', '_limited']
@@ -79,6 +82,9 @@ setup(
     extras_require={
         'ros': ROS_WHEELS,
         'bag': ['rosbags>=0.10'],
+        # grasp-planner batch: Parquet tables and the dask engine (JSONL and the local
+        # engine need neither).
+        'batch': BATCH,
         'test': [
             'pytest>=7',
             'hypothesis>=6',
@@ -98,6 +104,7 @@ setup(
             'colcon-common-extensions',
             'ros-jazzy-ament-package',
             'rosbags>=0.10',
+            *BATCH,
             # colcon builds the package in this environment, so its build requirement too.
             'cython>=3',
         ],

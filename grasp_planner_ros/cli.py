@@ -13,11 +13,13 @@
 # limitations under the License.
 
 """
-Command line: ``grasp-planner plan INPUT ...``, ``grasp-planner bag ...``, ``... replay ...``.
+Command line: ``grasp-planner plan INPUT ...``, ``... batch INPUT... --output TABLE``,
+``... bag ...``, ``... replay ...``.
 
-``plan`` runs on the core alone.  ``bag`` and ``replay`` live on the ROS side
-(:mod:`grasp_planner_ros.ros.bag`, :mod:`grasp_planner_ros.ros.replay`): they are imported
-only when one of them runs, so ``grasp-planner plan`` loads no rclpy and works without ROS.
+``plan`` runs on the core alone, ``batch`` on the core and :mod:`grasp_planner_ros.batch`.
+``bag`` and ``replay`` live on the ROS side (:mod:`grasp_planner_ros.ros.bag`,
+:mod:`grasp_planner_ros.ros.replay`): they are imported only when one of them runs, so
+``grasp-planner plan`` loads no rclpy and works without ROS.
 
 Exit status: 0 on success, 2 on bad input or usage (one line on stderr, no traceback), 130
 when interrupted.
@@ -81,6 +83,16 @@ def build_parser():
                       help='also write a picture of the shape, hull, contacts, friction '
                            'cones, chord or triangle, and center of grip')
     plan.set_defaults(func=_cmd_plan)
+    batch = subparsers.add_parser(
+        'batch', help='plan every object of a collection into a Parquet or JSONL table',
+        description='Plan every object of a collection (files, folders, globs, manifests) '
+                    'into one table, on a local process pool or a Dask cluster.  A run '
+                    'resumes the table it is given; see docs/batch.md.')
+    from .batch.command import add_batch_options
+    add_batch_options(batch)
+    add_planning_options(batch)
+    add_hand_options(batch)
+    batch.set_defaults(func=_cmd_batch)
     for name, (_, summary) in ROS_COMMANDS.items():
         # Listed here for --help; main() hands their arguments to the ROS side unparsed.
         ros = subparsers.add_parser(name, help=summary, add_help=False)
@@ -202,6 +214,22 @@ def _cmd_plan(args):
         print(json.dumps(result.to_dict()))
     else:
         print(format_text(result))
+    return 0
+
+
+def _stop(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _cmd_batch(args):
+    from .batch.command import run_batch
+    signal.signal(signal.SIGTERM, _stop)     # a killed batch writes its finished rows
+    setting = {'fingers': args.fingers, 'friction': args.friction, 'norm': args.norm,
+               'criterion': args.criterion, **hand_kwargs(args)}
+    run_batch(args.inputs, args.output, setting, engine=args.engine, workers=args.workers,
+              scheduler=args.scheduler, chunk_size=args.chunk_size,
+              timeout=args.timeout_per_object, part_rows=args.part_rows,
+              overwrite=args.overwrite)
     return 0
 
 
