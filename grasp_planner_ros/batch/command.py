@@ -50,7 +50,12 @@ _HASH_THREADS = 8
 
 @dataclass
 class BatchSummary:
-    """What a run did: rows by status, rows already present, time, workers' peak memory."""
+    """
+    What a run did: rows by status, inputs already present or named twice, workers' peaks.
+
+    ``elapsed_s`` runs from the engine's start to the last row, ``start_s`` is the engine's
+    start-up, ``peaks_kb`` each worker process's peak resident memory (KiB).
+    """
 
     counts: dict
     present: int
@@ -244,7 +249,7 @@ def run_batch(inputs, output, setting=None, *, engine='local', workers=None, sch
             runner.close()
     finally:
         table.close()
-    summary = BatchSummary(dict(bar.counts), held, twice, time.monotonic() - bar.start,
+    summary = BatchSummary(dict(bar.counts), held, twice, bar.elapsed_s,
                            start_s, runner.workers, runner.peaks_kb(),
                            bar.summary(held, output))
     if out is not False:

@@ -136,10 +136,11 @@ class DaskEngine:
 
 
 def _local_cluster(distributed, workers):
+    """Start a LocalCluster; its HTTP routes on a free port (None would still bind 8787)."""
     import logging
     try:
         return distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None,
+                                        processes=True, dashboard_address=':0',
                                         silence_logs=logging.ERROR)
     except Exception as exc:  # noqa: B902 - whatever stops a cluster, say so in one line
         raise BatchArgumentError(f'cannot start a Dask LocalCluster: {exc}') from None

@@ -49,7 +49,7 @@ class Progress:
         self.tty = bool(getattr(stream, 'isatty', lambda: False)())
         self.counts = dict.fromkeys(STATUSES, 0)
         self.slow = []
-        self.start = time.monotonic()
+        self.start = self.last = time.monotonic()
         self._drawn = 0.0
 
     @property
@@ -64,7 +64,7 @@ class Progress:
             self.slow.append((row['elapsed_ms'], row['path'], row['status']))
             if len(self.slow) > 4 * SLOWEST:
                 self.slow = sorted(self.slow, reverse=True)[:SLOWEST]
-        now = time.monotonic()
+        now = self.last = time.monotonic()
         if self.tty and (now - self._drawn >= REDRAW_S or self.done == self.total):
             self._drawn = now
             self.stream.write('\r' + self.line(now) + '\x1b[K')
@@ -88,9 +88,14 @@ class Progress:
             self.stream.write('\n')
             self.stream.flush()
 
+    @property
+    def elapsed_s(self):
+        """Seconds from the start to the last row."""
+        return self.last - self.start
+
     def summary(self, skipped, written_to):
         """Return the closing summary: rows by status, the rate, the slowest objects."""
-        elapsed = time.monotonic() - self.start
+        elapsed = self.elapsed_s
         done = self.done
         counts = ', '.join(f'{s} {n}' for s, n in self.counts.items())
         rate = done / elapsed if elapsed > 0 else 0.0

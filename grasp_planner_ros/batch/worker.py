@@ -17,7 +17,8 @@ The worker process of a batch: ``python -m grasp_planner_ros.batch.worker``.
 
 It reads tasks from stdin and writes replies to its original stdout, each a pickled tuple
 behind an 8-byte length (:func:`send`, :func:`receive`).  The first reply is
-``('ready', pid)``; each task ``(path, setting)`` gets ``('row', columns, peak_rss_kb)``.
+``('ready', pid)``, sent once a few warm-up plans are done; each task ``(path, setting)``
+gets ``('row', columns, peak_kb)``.
 It ends at the end of stdin, and on Linux it is killed when the process that started it
 dies (``PR_SET_PDEATHSIG``), so it never outlives its batch.  Anything
 the planner prints goes to stderr, so that stdout carries only replies.
@@ -29,7 +30,7 @@ import struct
 import sys
 import warnings
 
-__all__ = ['receive', 'send', 'main']
+__all__ = ['main', 'peak_kb', 'receive', 'send']
 
 _HEADER = struct.Struct('<Q')
 _PR_SET_PDEATHSIG = 1
@@ -66,9 +67,39 @@ def _die_with_parent():
         pass
 
 
+def peak_kb():
+    """
+    Return this process's own peak resident memory, KiB.
+
+    Linux's ``VmHWM``: ``ru_maxrss`` would include the peak of the process that started
+    this one (it survives fork and exec).  Elsewhere, ``ru_maxrss``.
+    """
+    try:
+        with open('/proc/self/status') as stream:
+            for line in stream:
+                if line.startswith('VmHWM:'):
+                    return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
+def _warm_up(plan_object):
+    """
+    Plan a square and a cube once, before the worker says it is ready.
+
+    A new process's first plans pay one-time costs (lazy imports, the thread pool, first
+    calls); paid here, they count in no object's ``elapsed_ms`` or timeout.
+    """
+    from .setting import DEFAULTS
+    for spec, fingers in (('builtin:square', 2), ('builtin:square', 3), ('builtin:cube', 2),
+                          ('builtin:cube', 3)):
+        plan_object(spec, dict(DEFAULTS, fingers=fingers))
+
+
 def main():
     """Serve tasks until stdin ends."""
-    import resource
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # the batch's driver stops its workers
     if sys.platform.startswith('linux'):
@@ -77,6 +108,7 @@ def main():
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
     warnings.simplefilter('ignore')
     from .task import plan_object
+    _warm_up(plan_object)
     send(replies, ('ready', os.getpid()))
     tasks = sys.stdin.buffer
     while True:
@@ -84,8 +116,7 @@ def main():
         if task is None:
             return 0
         columns = plan_object(*task)
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        send(replies, ('row', columns, peak))
+        send(replies, ('row', columns, peak_kb()))
 
 
 if __name__ == '__main__':
