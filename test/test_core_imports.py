@@ -13,12 +13,13 @@
 # limitations under the License.
 
 """
-The layout rule: ``grasp_planner_ros/core/`` is ROS-free, and so is the package's import.
+The layout rule: ``core/`` and ``batch/`` are ROS-free, and so is the package's import.
 
-Statically, every file under ``core/`` is parsed and may not import rclpy, a message or
-service package, rosbags, ament_index_python or ``grasp_planner_ros.ros`` (absolutely or
-relatively), not even lazily inside a function or a ``try``.  Dynamically, a fresh Python
-that imports ``grasp_planner_ros`` or runs ``grasp-planner plan`` loads no ROS module.
+Statically, every file under ``core/`` and ``batch/`` is parsed and may not import rclpy, a
+message or service package, rosbags, ament_index_python or ``grasp_planner_ros.ros``
+(absolutely or relatively), not even lazily inside a function or a ``try``.  Dynamically, a
+fresh Python that imports ``grasp_planner_ros`` or runs ``grasp-planner plan`` loads no ROS
+module.
 Both checkers are tested on inputs that break the rule, so they can fail.
 """
 
@@ -33,6 +34,8 @@ import pytest
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = 'grasp_planner_ros'
 CORE = os.path.join(REPO, PACKAGE, 'core')
+#: The ROS-free subpackages: the core and the batch tool built on it.
+ROS_FREE = (CORE, os.path.join(REPO, PACKAGE, 'batch'))
 
 #: Top-level modules the core must not import: ROS client library, interfaces, tooling.
 FORBIDDEN_ROOTS = {'rclpy', 'rosbags', 'ament_index_python', 'rcl_interfaces',
@@ -119,10 +122,11 @@ def violations(source, package, filename='<string>', cython=False):
 
 
 def _core_files():
-    for folder, _, names in os.walk(CORE):
-        for name in sorted(names):
-            if name.endswith(('.py', '.pyx', '.pxd')):
-                yield os.path.join(folder, name)
+    for top in ROS_FREE:
+        for folder, _, names in os.walk(top):
+            for name in sorted(names):
+                if name.endswith(('.py', '.pyx', '.pxd')):
+                    yield os.path.join(folder, name)
 
 
 def _package_of(path):
@@ -186,10 +190,12 @@ def test_core_tree_is_found():
     files = list(_core_files())
     assert any(f.endswith(os.path.join('core', 'planner.py')) for f in files)
     assert any(os.sep + 'prism' + os.sep in f for f in files)
+    assert any(f.endswith(os.path.join('batch', 'command.py')) for f in files)
 
 
 @pytest.mark.parametrize('path', list(_core_files()),
-                         ids=[os.path.relpath(p, CORE) for p in _core_files()])
+                         ids=[os.path.relpath(p, os.path.dirname(CORE))
+                              for p in _core_files()])
 def test_core_file_imports_nothing_of_ros(path):
     with open(path, encoding='utf-8') as stream:
         source = stream.read()
