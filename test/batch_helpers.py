@@ -135,6 +135,9 @@ class dask_cluster:
             self.address = json.load(stream)['address']
         self._start('worker', '--scheduler-file', info, '--nworkers', str(self.workers),
                     '--nthreads', '1', *common)
+        import distributed
+        with distributed.Client(self.address, timeout=LIVE_S) as client:
+            client.wait_for_workers(self.workers, timeout=LIVE_S)
         return self
 
     def _start(self, *args):

@@ -21,10 +21,11 @@ LocalCluster.
 
 import csv
 import os
+import signal
 import socket
 
-from batch_helpers import (canonical, dask_cluster, make_collection, run_batch_cli, SLOW,
-                           TIMEOUT_S)
+from batch_helpers import (canonical, dask_cluster, LIVE_S, make_collection, run_batch_cli,
+                           SLOW, start_batch, TIMEOUT_S, wait_for)
 import pytest
 
 
@@ -87,3 +88,57 @@ def test_an_unreachable_scheduler_exits_2_and_creates_nothing(tmp_path):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and 'cannot reach a Dask scheduler' in lines[0], out.stderr
     assert not table.exists()
+
+
+def _batch_workers():
+    """Return {pid: parent pid} of every batch worker process on this machine (/proc)."""
+    found = {}
+    for entry in filter(str.isdigit, os.listdir('/proc')):
+        try:
+            with open(f'/proc/{entry}/cmdline', 'rb') as stream:
+                command = stream.read()
+            with open(f'/proc/{entry}/stat') as stream:
+                fields = stream.read().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        if b'grasp_planner_ros.batch.worker' in command:
+            found[int(entry)] = int(fields[1])
+    return found
+
+
+def _cpu_s(pid):
+    try:
+        with open(f'/proc/{pid}/stat') as stream:
+            fields = stream.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+@pytest.mark.skipif(not os.path.isdir('/proc'), reason='finds the workers through /proc')
+def test_a_dask_worker_killed_mid_task_is_retried_by_dask(tmp_path):
+    slow = tmp_path / 'slow.csv'
+    slow.write_text(f"path,candidates\n{SLOW['path']},{SLOW['candidates']}\n"
+                    'builtin:square,1\n')
+    table = tmp_path / 't.jsonl'
+    with dask_cluster(tmp_path, workers=2) as cluster:
+        before = set(_batch_workers())
+        batch = start_batch(str(slow), '--output', str(table), '--engine', 'dask',
+                            '--scheduler', cluster.address)
+        wait_for(lambda: (table / '_grasp_batch.json').exists() or batch.poll() is not None,
+                 'the batch to start')
+        # The engine started a sandbox in each of the two Dask workers before it wrote the
+        # table's marker; the one that plans the slow object uses CPU time.
+        ready = {pid: _cpu_s(pid) for pid in _batch_workers()}
+        assert len(ready) == 2, ready
+        busy = []
+        wait_for(lambda: busy.extend(p for p, c in ready.items() if _cpu_s(p) > c + 0.2)
+                 or busy or batch.poll() is not None, 'the slow plan')
+        dask_worker = _batch_workers()[busy[0]]
+        assert dask_worker != batch.pid and busy[0] not in before
+        os.kill(dask_worker, signal.SIGKILL)
+        out, err = batch.communicate(timeout=LIVE_S)
+    assert batch.returncode == 0, err
+    rows = {row['path']: row for row in canonical(str(table))}
+    assert rows['builtin:icosphere']['status'] == 'ok', rows['builtin:icosphere']['error']
+    assert rows['builtin:square']['status'] == 'ok'

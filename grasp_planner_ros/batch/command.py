@@ -116,7 +116,8 @@ def add_batch_options(parser):
                         help='dask engine: the scheduler of a running cluster, e.g. '
                              'tcp://head:8786 (default: start a LocalCluster)')
     parser.add_argument('--chunk-size', type=int, metavar='N',
-                        help='dask engine: objects per task; default 1')
+                        help='dask engine: objects per task; default: as many as take '
+                             'about 0.5 s, learnt from the rows so far')
     parser.add_argument('--timeout-per-object', type=float, metavar='S',
                         help='seconds a plan may take before its worker is killed and the '
                              'object gets an error row; default: no limit')
@@ -159,7 +160,7 @@ def _make_engine(engine, workers, scheduler, chunk_size, timeout):
     from .dask_engine import DaskEngine
     if scheduler is None:
         workers = workers or default_workers()
-    return DaskEngine(workers, timeout, scheduler, chunk_size or 1)
+    return DaskEngine(workers, timeout, scheduler, chunk_size)
 
 
 def _settings(items, base):

@@ -17,15 +17,16 @@ The ``dask`` engine: the same tasks on a ``dask.distributed`` cluster.
 
 It connects to the scheduler at ``--scheduler`` or starts its own ``LocalCluster`` (one
 single-threaded worker process per core, or ``--workers``).  A task is a chunk of objects
-(``--chunk-size``, default 1) run by :func:`~.sandbox.run_chunk` in one of the worker's
-sandboxes (started with the engine, one per worker thread), so timeouts and crashes are
-handled as in the local engine.  At most a few tasks
-per worker thread are in flight: the scheduler holds a window, not the whole collection.
+(``--chunk-size``, or by default as many as take about :data:`TARGET_TASK_S`, learnt from
+the rows so far) run by :func:`~.sandbox.run_chunk` in one of the worker's sandboxes (started with the
+engine, one per worker thread), so timeouts and crashes are handled as in the local engine.
+At most a few tasks per worker thread are in flight: the scheduler holds a window, not the
+whole collection.
 A chunk whose Dask worker dies is retried by Dask; if it keeps killing workers
 (``KilledWorker``) or fails otherwise, its objects get error rows.
 """
 
-import itertools
+import collections
 
 from .sandbox import run_chunk, warm_sandboxes
 from .schema import error_columns
@@ -37,6 +38,10 @@ __all__ = ['CONNECT_TIMEOUT_S', 'DaskEngine']
 CONNECT_TIMEOUT_S = 10
 #: Tasks in flight per worker thread.
 IN_FLIGHT_PER_THREAD = 4
+#: Seconds of planning a task holds when ``--chunk-size`` is not given: long enough that
+#: the cost of a Dask task (several ms: a submit, a result fetch, a release) is about 2 %
+#: of it, short enough that a worker lost mid-task loses little and the tail stays even.
+TARGET_TASK_S = 0.5
 
 
 def _distributed():
@@ -49,11 +54,15 @@ def _distributed():
 
 
 class DaskEngine:
-    """Tasks of *chunk_size* objects on the cluster at *scheduler*, or on a LocalCluster."""
+    """
+    Tasks on the cluster at *scheduler*, or on a LocalCluster of *workers* processes.
+
+    *chunk_size* fixes the objects per task; None sizes tasks to about TARGET_TASK_S.
+    """
 
     name = 'dask'
 
-    def __init__(self, workers=None, timeout=None, scheduler=None, chunk_size=1):
+    def __init__(self, workers=None, timeout=None, scheduler=None, chunk_size=None):
         self.workers = workers
         self.timeout = timeout
         self.scheduler = scheduler
@@ -61,6 +70,8 @@ class DaskEngine:
         self._client = self._cluster = None
         self._peaks = {}
         self._chunk_of = {}
+        self._planned = 0          # rows timed by a worker so far, and their plan seconds
+        self._planned_s = 0.0
 
     def start(self):
         """
@@ -95,15 +106,38 @@ class DaskEngine:
     def run(self, tasks):
         """Yield ``(index, columns)`` for each ``(index, path, setting)`` task, as they finish."""
         distributed = _distributed()
-        chunks = iter(_chunks(tasks, self.chunk_size))
+        pending = collections.deque(tasks)
         window = distributed.as_completed()
-        for chunk in itertools.islice(chunks, IN_FLIGHT_PER_THREAD * max(1, self.workers)):
-            window.add(self._submit(chunk))
+        for _ in range(IN_FLIGHT_PER_THREAD * max(1, self.workers)):
+            if pending:
+                window.add(self._submit(self._take(pending)))
         for future in window:
-            yield from self._results(future)
-            following = next(chunks, None)
-            if following is not None:
-                window.add(self._submit(following))
+            for index, columns in self._results(future):
+                if columns.get('elapsed_ms') is not None:
+                    self._planned += 1
+                    self._planned_s += columns['elapsed_ms'] / 1000.0
+                yield index, columns
+            if pending:
+                window.add(self._submit(self._take(pending)))
+
+    def _take(self, pending):
+        """Pop the next chunk: ``chunk_size`` objects, or as many as TARGET_TASK_S holds."""
+        size = self.chunk_size or self._adaptive_size(len(pending))
+        return [pending.popleft() for _ in range(min(size, len(pending)))]
+
+    def _adaptive_size(self, remaining):
+        """
+        Return the objects a task should hold for it to take about TARGET_TASK_S.
+
+        From the mean plan time of the rows so far (one object per task until a row is
+        in), and never so many that fewer than two tasks per worker thread remain, so the
+        last tasks still spread over the cluster.
+        """
+        if not self._planned:
+            return 1
+        mean_s = max(self._planned_s / self._planned, 1e-6)
+        size = int(TARGET_TASK_S / mean_s)
+        return max(1, min(size, remaining // (2 * max(1, self.workers))))
 
     def _submit(self, chunk):
         future = self._client.submit(run_chunk, chunk, self.timeout, pure=False)
@@ -144,8 +178,3 @@ def _local_cluster(distributed, workers):
                                         silence_logs=logging.ERROR)
     except Exception as exc:  # noqa: B902 - whatever stops a cluster, say so in one line
         raise BatchArgumentError(f'cannot start a Dask LocalCluster: {exc}') from None
-
-
-def _chunks(tasks, size):
-    for start in range(0, len(tasks), size):
-        yield tasks[start:start + size]
