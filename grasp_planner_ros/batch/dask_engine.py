@@ -18,8 +18,9 @@ The ``dask`` engine: the same tasks on a ``dask.distributed`` cluster.
 It connects to the scheduler at ``--scheduler`` or starts its own ``LocalCluster`` (one
 single-threaded worker process per core, or ``--workers``).  A task is a chunk of objects
 (``--chunk-size``, or by default as many as take about :data:`TARGET_TASK_S`, learnt from
-the rows so far) run by :func:`~.sandbox.run_chunk` in one of the worker's sandboxes (started with the
-engine, one per worker thread), so timeouts and crashes are handled as in the local engine.
+the rows so far) run by :func:`~.sandbox.run_chunk` in one of the worker's sandboxes
+(started with the engine, one per worker thread), so timeouts and crashes are handled as in
+the local engine.
 At most a few tasks per worker thread are in flight: the scheduler holds a window, not the
 whole collection.
 A chunk whose Dask worker dies is retried by Dask; if it keeps killing workers
