@@ -21,8 +21,8 @@ Command line: ``grasp-planner plan INPUT ...``, ``... batch INPUT... --output TA
 :mod:`grasp_planner_ros.ros.replay`): they are imported only when one of them runs, so
 ``grasp-planner plan`` loads no rclpy and works without ROS.
 
-Exit status: 0 on success, 2 on bad input or usage (one line on stderr, no traceback), 130
-when interrupted.
+Exit status: 0 on success, 2 on bad input or usage (one line on stderr, no traceback), 1
+when a batch's engine fails under it (one line), 130 when interrupted.
 """
 
 import argparse
@@ -261,7 +261,7 @@ def main(argv=None):
         return int(args.func(args) or 0)
     except GraspPlanningError as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return getattr(exc, 'exit_status', EXIT_BAD_INPUT)
     except OSError as exc:
         print(f'{PROG}: error: {exc.strerror or exc}: {exc.filename or ""}'.rstrip(': '),
               file=sys.stderr)

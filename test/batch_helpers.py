@@ -14,6 +14,7 @@
 
 """Shared by the batch tests: a small collection, the CLI as a process, rows compared."""
 
+import csv
 import json
 import os
 import shutil
@@ -26,8 +27,9 @@ from grasp_planner_ros.batch.schema import TIMING_COLUMNS
 import numpy as np
 import trimesh
 
-__all__ = ['LIVE_S', 'SLOW', 'TIMEOUT_S', 'canonical', 'dask_cluster', 'make_collection',
-           'run_batch_cli', 'start_batch', 'wait_for']
+__all__ = ['HUNG', 'LIVE_S', 'SLOW', 'TIMEOUT_S', 'canonical', 'cpu_s', 'dask_cluster',
+           'descendants', 'make_collection', 'run_batch_cli', 'start_batch', 'wait_for',
+           'worker_processes', 'write_manifest']
 
 #: Longest a batch process or a cluster start may take (s): a liveness limit, far above
 #: any run on a slow, shared machine; no test depends on a run being fast.
@@ -35,7 +37,10 @@ LIVE_S = 600.0
 #: A manifest row of an object whose plan takes many seconds (about 16 s on one core of
 #: the reference machine): the icosphere's ten best distinct prisms.
 SLOW = {'path': 'builtin:icosphere', 'candidates': 10}
-#: A timeout far above every other object's plan (tens of ms) and far below SLOW's.
+#: A manifest row whose plan takes far longer still (about 38 s on one reference core):
+#: an ellipsoid's ten best prisms under a span limit; the object of the timeout tests.
+HUNG = {'path': 'builtin:ellipsoid:n=20000', 'max_span': 1.0, 'candidates': 10}
+#: A timeout far above every other object's plan (tens of ms) and far below HUNG's.
 TIMEOUT_S = 3
 
 
@@ -101,6 +106,58 @@ def canonical(path):
     return sorted(rows, key=lambda r: (r['path'], r['setting']))
 
 
+def write_manifest(path, rows):
+    """Write *rows* (dicts) as a CSV manifest at *path*; return its path as a string."""
+    names = ['path'] + sorted({k for row in rows for k in row} - {'path'})
+    with open(path, 'w', newline='') as stream:
+        writer = csv.DictWriter(stream, names)
+        writer.writeheader()
+        writer.writerows(rows)
+    return str(path)
+
+
+def _stat(pid):
+    with open(f'/proc/{pid}/stat') as stream:
+        return stream.read().rsplit(')', 1)[1].split()
+
+
+def cpu_s(pid):
+    """Return the CPU seconds process *pid* has used, 0 once it is gone (Linux /proc)."""
+    try:
+        fields = _stat(pid)
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def descendants(pid):
+    """Return {pid: parent pid} of every process descended from *pid* (Linux /proc)."""
+    parents = {}
+    for entry in filter(str.isdigit, os.listdir('/proc')):
+        try:
+            parents[int(entry)] = int(_stat(entry)[1])
+        except (OSError, IndexError, ValueError):
+            continue
+    found, frontier = {}, {pid}
+    while frontier:
+        frontier = {p for p, parent in parents.items() if parent in frontier and p not in found}
+        found.update({p: parents[p] for p in frontier})
+    return found
+
+
+def worker_processes(ancestor):
+    """Return {pid: parent pid} of the batch worker processes descended from *ancestor*."""
+    found = {}
+    for pid, parent in descendants(ancestor).items():
+        try:
+            with open(f'/proc/{pid}/cmdline', 'rb') as stream:
+                if b'grasp_planner_ros.batch.worker' in stream.read():
+                    found[pid] = parent
+        except OSError:
+            continue
+    return found
+
+
 def wait_for(predicate, what, limit=LIVE_S):
     """Poll *predicate* until it is true; fail naming *what* after *limit* seconds."""
     end = time.monotonic() + limit
@@ -127,6 +184,8 @@ class dask_cluster:
         if shutil.which(_dask()) is None:
             raise AssertionError('the dask command is not installed beside this Python')
         info = os.path.join(self.folder, 'scheduler.json')
+        if os.path.exists(info):          # an earlier cluster's
+            os.unlink(info)
         common = ['--no-dashboard']
         self._start('scheduler', '--scheduler-file', info, '--port', '0', *common)
         wait_for(lambda: os.path.exists(info), 'the dask scheduler file')
@@ -139,6 +198,16 @@ class dask_cluster:
         with distributed.Client(self.address, timeout=LIVE_S) as client:
             client.wait_for_workers(self.workers, timeout=LIVE_S)
         return self
+
+    @property
+    def scheduler(self):
+        """The ``dask scheduler`` process."""
+        return self.processes[0]
+
+    @property
+    def worker(self):
+        """The ``dask worker`` process (its nannies and workers descend from it)."""
+        return self.processes[1]
 
     def _start(self, *args):
         log = open(os.path.join(self.folder, f'{args[0]}.log'), 'w')

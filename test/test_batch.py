@@ -108,7 +108,7 @@ def _foreign_folder(path):
     (['--output', 'NEW', '--engine', 'dask', '--scheduler', 'tcp://127.0.0.1:1',
       '--workers', '2'], 'the cluster at --scheduler has its own workers'),
     (['--output', 'NEW', '--chunk-size', '4'], '--chunk-size sets the objects per Dask task'),
-    (['--output', 'NEW', '--timeout-per-object', '0'], '--timeout-per-object must be finite'),
+    (['--output', 'NEW', '--timeout-per-object', '0'], '--timeout-per-object must be > 0'),
     (['--output', 'NEW', '--workers', '0'], '--workers must be an integer >= 1'),
     (['--output', 'NEW', '--friction', '-1'], 'friction must be >= 0'),
     (['--output', 'NEW', '--fingers', '2', '--max-span', '1'], 'max_span limits three'),
@@ -303,3 +303,78 @@ def test_the_schema_is_the_released_one_and_documented():
     documented = [line.split('`')[1] for line in section.splitlines()
                   if line.startswith('| `')]
     assert tuple(documented) == RELEASED_COLUMNS
+
+
+def test_one_setting_has_one_text_however_it_is_written(tmp_path):
+    (tmp_path / 'm.jsonl').write_text(json.dumps({'path': 'builtin:square', 'fingers': 2,
+                                                  'max_opening': 2}) + '\n')
+    (tmp_path / 'm.csv').write_text('path,fingers,max_opening\nbuiltin:square,2,2.0\n')
+    table = str(tmp_path / 't.jsonl')
+    first = run_batch_cli(str(tmp_path / 'm.jsonl'), '--output', table)
+    assert 'batch: 1 rows' in first.stdout, first.stderr
+    for args in ([str(tmp_path / 'm.csv')],
+                 ['builtin:square', '--fingers', '2', '--max-opening', '2']):
+        again = run_batch_cli(*args, '--output', table)
+        assert 'batch: 0 rows' in again.stdout and '1 already present' in again.stdout, \
+            again.stdout + again.stderr
+    unlimited = run_batch_cli('builtin:square', '--fingers', '2', '--max-opening', 'inf',
+                              '--output', str(tmp_path / 'u.jsonl'))
+    assert unlimited.returncode == 0, unlimited.stderr
+    assert json.loads(read_rows(str(tmp_path / 'u.jsonl'))[0]['setting'])['max_opening'] \
+        is None
+
+
+@pytest.mark.parametrize('text, words', [
+    ('path,max_opening\nx.stl,-inf\n', 'max_opening must be a finite number >= 0'),
+    ('path,fingers,fingers\nx.stl,2,3\n', "column 'fingers' appears twice"),
+])
+def test_more_bad_manifests_exit_2(tmp_path, text, words):
+    (tmp_path / 'm.csv').write_text(text)
+    out = run_batch_cli(str(tmp_path / 'm.csv'), '--fingers', '2', '--output',
+                        str(tmp_path / 't'))
+    assert out.returncode == 2 and words in out.stderr, out.stderr
+    assert not (tmp_path / 't').exists()
+
+
+def test_a_manifest_with_a_byte_order_mark_is_a_manifest(tmp_path):
+    (tmp_path / 'm.csv').write_bytes('\ufeffpath,fingers\nbuiltin:square,2\n'.encode('utf-8'))
+    items = expand_inputs([str(tmp_path / 'm.csv')])
+    assert [(i.path, i.overrides) for i in items] == [('builtin:square', {'fingers': 2})]
+
+
+def test_a_glob_or_folder_search_skips_batch_tables(tmp_path):
+    (tmp_path / 'a.csv').write_text('0 0\n1 0\n0 1\n')
+    table = str(tmp_path / 't.parquet')
+    for _ in range(2):
+        out = run_batch_cli(str(tmp_path / '**' / '*'), str(tmp_path), '--output', table)
+        assert out.returncode == 0, out.stderr
+    assert [os.path.basename(r['path']) for r in read_rows(table)] == ['a.csv']
+
+
+def test_a_table_with_a_broken_part_exits_2(tmp_path):
+    table = tmp_path / 't.jsonl'
+    assert run_batch_cli('builtin:square', '--output', str(table)).returncode == 0
+    (table / 'part-000009.jsonl').write_text('{"path": "x"\n')
+    out = run_batch_cli('builtin:star', '--output', str(table))
+    assert out.returncode == 2 and 'holds a part that is not a table part' in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_overwrite_removes_only_the_table_own_files(tmp_path):
+    table = tmp_path / 't.jsonl'
+    assert run_batch_cli('builtin:square', '--output', str(table)).returncode == 0
+    (table / 'notes.md').write_text('mine')
+    out = run_batch_cli('builtin:star', '--output', str(table), '--overwrite')
+    assert out.returncode == 0, out.stderr
+    assert (table / 'notes.md').read_text() == 'mine'
+    assert [r['path'] for r in read_rows(str(table))] == ['builtin:star']
+
+
+@pytest.mark.skipif(not hasattr(os, 'mkfifo'), reason='needs a named pipe')
+def test_a_named_pipe_is_an_error_row_not_a_hang(tmp_path):
+    os.mkfifo(tmp_path / 'pipe.xyz')
+    table = str(tmp_path / 't.jsonl')
+    out = run_batch_cli(str(tmp_path / 'pipe.xyz'), 'builtin:square', '--output', table)
+    assert out.returncode == 0, out.stderr
+    rows = {os.path.basename(r['path']): r for r in read_rows(table)}
+    assert rows['pipe.xyz']['error'].startswith('not a regular file')

@@ -19,26 +19,23 @@ It runs against real ``dask scheduler`` and ``dask worker`` processes, and on it
 LocalCluster.
 """
 
-import csv
 import os
 import signal
 import socket
 
-from batch_helpers import (canonical, dask_cluster, LIVE_S, make_collection, run_batch_cli,
-                           SLOW, start_batch, TIMEOUT_S, wait_for)
+from batch_helpers import (canonical, cpu_s, dask_cluster, HUNG, LIVE_S, make_collection,
+                           run_batch_cli, SLOW, start_batch, TIMEOUT_S, wait_for,
+                           worker_processes, write_manifest)
+from grasp_planner_ros.batch import read_rows
 import pytest
 
 
 @pytest.fixture(scope='module')
 def collection(tmp_path_factory):
     folder = tmp_path_factory.mktemp('dask')
-    slow = os.path.join(str(folder), 'slow.csv')
-    with open(slow, 'w', newline='') as stream:
-        writer = csv.DictWriter(stream, ['path', 'candidates'])
-        writer.writeheader()
-        writer.writerow(SLOW)
-    # The slow object meets the timeout on every engine: a timeout row is compared too.
-    return folder, [make_collection(folder), slow, 'builtin:cube',
+    hung = write_manifest(folder / 'hung.csv', [HUNG])
+    # The hung object meets the timeout on every engine: a timeout row is compared too.
+    return folder, [make_collection(folder), hung, 'builtin:cube',
                     '--timeout-per-object', str(TIMEOUT_S)]
 
 
@@ -51,7 +48,7 @@ def local_rows(collection):
     assert len(rows) == 13
     assert {r['status'] for r in rows} == {'ok', 'error'}
     assert [r['path'] for r in rows if r['error'] and r['error'].startswith('timeout')] == [
-        'builtin:icosphere']
+        HUNG['path']]
     return rows
 
 
@@ -90,31 +87,6 @@ def test_an_unreachable_scheduler_exits_2_and_creates_nothing(tmp_path):
     assert not table.exists()
 
 
-def _batch_workers():
-    """Return {pid: parent pid} of every batch worker process on this machine (/proc)."""
-    found = {}
-    for entry in filter(str.isdigit, os.listdir('/proc')):
-        try:
-            with open(f'/proc/{entry}/cmdline', 'rb') as stream:
-                command = stream.read()
-            with open(f'/proc/{entry}/stat') as stream:
-                fields = stream.read().rsplit(')', 1)[1].split()
-        except OSError:
-            continue
-        if b'grasp_planner_ros.batch.worker' in command:
-            found[int(entry)] = int(fields[1])
-    return found
-
-
-def _cpu_s(pid):
-    try:
-        with open(f'/proc/{pid}/stat') as stream:
-            fields = stream.read().rsplit(')', 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 @pytest.mark.skipif(not os.path.isdir('/proc'), reason='finds the workers through /proc')
 def test_a_dask_worker_killed_mid_task_is_retried_by_dask(tmp_path):
     slow = tmp_path / 'slow.csv'
@@ -122,23 +94,45 @@ def test_a_dask_worker_killed_mid_task_is_retried_by_dask(tmp_path):
                     'builtin:square,1\n')
     table = tmp_path / 't.jsonl'
     with dask_cluster(tmp_path, workers=2) as cluster:
-        before = set(_batch_workers())
         batch = start_batch(str(slow), '--output', str(table), '--engine', 'dask',
                             '--scheduler', cluster.address)
         wait_for(lambda: (table / '_grasp_batch.json').exists() or batch.poll() is not None,
                  'the batch to start')
         # The engine started a sandbox in each of the two Dask workers before it wrote the
         # table's marker; the one that plans the slow object uses CPU time.
-        ready = {pid: _cpu_s(pid) for pid in _batch_workers()}
+        sandboxes = worker_processes(cluster.worker.pid)
+        ready = {pid: cpu_s(pid) for pid in sandboxes}
         assert len(ready) == 2, ready
         busy = []
-        wait_for(lambda: busy.extend(p for p, c in ready.items() if _cpu_s(p) > c + 0.2)
+        wait_for(lambda: busy.extend(p for p, c in ready.items() if cpu_s(p) > c + 0.2)
                  or busy or batch.poll() is not None, 'the slow plan')
-        dask_worker = _batch_workers()[busy[0]]
-        assert dask_worker != batch.pid and busy[0] not in before
-        os.kill(dask_worker, signal.SIGKILL)
+        assert busy, batch.communicate()
+        os.kill(sandboxes[busy[0]], signal.SIGKILL)       # its Dask worker process
         out, err = batch.communicate(timeout=LIVE_S)
     assert batch.returncode == 0, err
     rows = {row['path']: row for row in canonical(str(table))}
     assert rows['builtin:icosphere']['status'] == 'ok', rows['builtin:icosphere']['error']
     assert rows['builtin:square']['status'] == 'ok'
+
+
+def test_a_lost_scheduler_stops_the_run_and_a_resume_finishes_it(tmp_path):
+    manifest = write_manifest(tmp_path / 'm.csv', [{'path': 'builtin:square'}, SLOW])
+    table = tmp_path / 't.jsonl'
+    args = [manifest, '--output', str(table), '--engine', 'dask', '--part-rows', '1',
+            '--chunk-size', '1']
+    with dask_cluster(tmp_path, workers=1) as cluster:
+        batch = start_batch(*args, '--scheduler', cluster.address)
+        # The square's part is written while the one worker plans the slow object.
+        wait_for(lambda: len(read_rows(str(table))) == 1 if table.exists()
+                 else batch.poll() is not None, 'the first row')
+        cluster.scheduler.kill()
+        out, err = batch.communicate(timeout=LIVE_S)
+    assert batch.returncode == 1, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert 'the Dask scheduler was lost' in lines[0] and 'run again to resume' in lines[0]
+    assert [r['path'] for r in read_rows(str(table))] == ['builtin:square']
+    with dask_cluster(tmp_path, workers=1) as cluster:
+        again = run_batch_cli(*args, '--scheduler', cluster.address)
+    assert again.returncode == 0, again.stderr
+    assert 'batch: 1 rows (ok 1' in again.stdout and '1 already present' in again.stdout

@@ -21,23 +21,16 @@ No test depends on speed: the slow object's plan takes many seconds even on a fa
 (:data:`batch_helpers.SLOW`), and the waits are liveness limits.
 """
 
-import csv
 import os
 import signal
 
-from batch_helpers import (canonical, LIVE_S, make_collection, run_batch_cli, SLOW,
-                           start_batch, TIMEOUT_S, wait_for)
+from batch_helpers import (canonical, cpu_s, HUNG, LIVE_S, make_collection, run_batch_cli,
+                           SLOW, start_batch, TIMEOUT_S, wait_for, worker_processes,
+                           write_manifest)
 from grasp_planner_ros.batch import read_rows
 import pytest
 
-
-def _manifest(folder, rows):
-    path = os.path.join(str(folder), 'slow.csv')
-    with open(path, 'w', newline='') as stream:
-        writer = csv.DictWriter(stream, ['path', 'candidates'])
-        writer.writeheader()
-        writer.writerows(rows)
-    return path
+_PROC = pytest.mark.skipif(not os.path.isdir('/proc'), reason='finds workers through /proc')
 
 
 def _by_path(table):
@@ -45,47 +38,38 @@ def _by_path(table):
 
 
 def test_a_plan_past_its_timeout_is_an_error_row(tmp_path):
-    manifest = _manifest(tmp_path, [SLOW, {'path': 'builtin:square'}])
+    manifest = write_manifest(tmp_path / 'hung.csv', [HUNG, {'path': 'builtin:square'}])
     table = str(tmp_path / 't.jsonl')
     out = run_batch_cli(manifest, '--output', table, '--workers', '1',
                         '--timeout-per-object', str(TIMEOUT_S))
     assert out.returncode == 0, out.stderr
     rows = _by_path(table)
-    assert rows['builtin:icosphere']['status'] == 'error'
-    assert rows['builtin:icosphere']['error'] == \
-        f'timeout: the plan took more than {TIMEOUT_S} s'
+    assert rows[HUNG['path']]['status'] == 'error'
+    assert rows[HUNG['path']]['error'] == f'timeout: the plan took more than {TIMEOUT_S} s'
     assert rows['builtin:square']['status'] == 'ok'     # planned by a new worker
 
 
-def _workers_of(pid):
-    """Return the pids of the batch worker processes whose parent is *pid* (Linux /proc)."""
-    found = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f'/proc/{entry}/stat') as stream:
-                parent = int(stream.read().rsplit(')', 1)[1].split()[1])
-            with open(f'/proc/{entry}/cmdline', 'rb') as stream:
-                command = stream.read()
-        except (OSError, IndexError, ValueError):
-            continue
-        if parent == pid and b'grasp_planner_ros.batch.worker' in command:
-            found.append(int(entry))
-    return found
-
-
-@pytest.mark.skipif(not os.path.isdir('/proc'), reason='finds the workers through /proc')
-def test_a_killed_worker_gives_an_error_row_and_the_batch_goes_on(tmp_path):
-    manifest = _manifest(tmp_path, [SLOW, {'path': 'builtin:square'}])
-    table = tmp_path / 't.jsonl'
-    batch = start_batch(manifest, '--output', str(table), '--workers', '1')
+def _started(batch, table):
+    """Wait until the batch has written its table's marker (its workers are ready)."""
     wait_for(lambda: (table / '_grasp_batch.json').exists() or batch.poll() is not None,
              'the batch to start')
-    worker, = _workers_of(batch.pid)
-    ready = _cpu_s(worker)
+    assert batch.poll() is None, batch.communicate()
+
+
+def _planning(worker, ready, extra_s):
+    """Wait until *worker* has used *extra_s* CPU seconds more than *ready*."""
+    wait_for(lambda: cpu_s(worker) > ready + extra_s, 'the slow plan')
+
+
+@_PROC
+def test_a_killed_worker_gives_an_error_row_and_the_batch_goes_on(tmp_path):
+    manifest = write_manifest(tmp_path / 'slow.csv', [SLOW, {'path': 'builtin:square'}])
+    table = tmp_path / 't.jsonl'
+    batch = start_batch(manifest, '--output', str(table), '--workers', '1')
+    _started(batch, table)
+    worker, = worker_processes(batch.pid)
     # A fifth of a CPU second past its start-up, the worker plans the slow object.
-    wait_for(lambda: _cpu_s(worker) > ready + 0.2, 'the slow plan')
+    _planning(worker, cpu_s(worker), 0.2)
     os.kill(worker, signal.SIGKILL)
     out, err = batch.communicate(timeout=LIVE_S)
     assert batch.returncode == 0, err
@@ -101,7 +85,7 @@ def _parts(table):
 
 def test_a_killed_run_resumes_where_it_stopped(tmp_path):
     manifest = make_collection(tmp_path)
-    slow = _manifest(tmp_path, [SLOW])
+    slow = write_manifest(tmp_path / 'slow.csv', [SLOW])
     clean = tmp_path / 'clean.parquet'
     table = tmp_path / 'run.parquet'
     args = [manifest, slow, '--workers', '1', '--part-rows', '1']
@@ -121,26 +105,17 @@ def test_a_killed_run_resumes_where_it_stopped(tmp_path):
     assert len(canonical(str(clean))) == 12
 
 
-def _cpu_s(pid):
-    """Return the CPU seconds process *pid* has used (Linux /proc)."""
-    with open(f'/proc/{pid}/stat') as stream:
-        fields = stream.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-@pytest.mark.skipif(not os.path.isdir('/proc'), reason='finds the workers through /proc')
+@_PROC
 def test_an_interrupt_writes_the_finished_rows_and_exits_130(tmp_path):
-    manifest = _manifest(tmp_path, [{'path': 'builtin:square'}, SLOW])
+    manifest = write_manifest(tmp_path / 'slow.csv', [{'path': 'builtin:square'}, SLOW])
     table = tmp_path / 't.jsonl'
     batch = start_batch(manifest, '--output', str(table), '--workers', '1',
                         '--part-rows', '100')
-    wait_for(lambda: (table / '_grasp_batch.json').exists() or batch.poll() is not None,
-             'the batch to start')
-    worker, = _workers_of(batch.pid)
-    ready = _cpu_s(worker)
+    _started(batch, table)
+    worker, = worker_processes(batch.pid)
     # Half a CPU second past its start-up the worker is in the slow plan (the square takes
     # a few ms), so the square's row is finished and held for the part.
-    wait_for(lambda: _cpu_s(worker) > ready + 0.5, 'the slow plan')
+    _planning(worker, cpu_s(worker), 0.5)
     batch.send_signal(signal.SIGINT)
     out, err = batch.communicate(timeout=LIVE_S)
     assert batch.returncode == 130, err

@@ -18,15 +18,17 @@
 :func:`run_batch` is the driver, for the command line and for Python: it checks every
 argument before it creates anything (a bad one raises :class:`~.store.BatchArgumentError`,
 exit status 2), hashes the inputs, skips the (content hash, setting) pairs the table holds,
-runs the rest on an engine and writes their rows in parts.
+runs the rest on an engine and writes their rows in parts.  The order: the arguments and
+settings, the output (checked, and locked if it exists), the engine's start (an unreachable
+scheduler is refused here), then the table is made, locked and read, the inputs hashed.
 """
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 import hashlib
-import math
 import numbers
 import os
+import stat
 import sys
 import time
 
@@ -44,6 +46,8 @@ ENGINES = ('local', 'dask')
 #: Rows per part, and the longest a finished row waits to be written (seconds).
 PART_ROWS = 256
 PART_SECONDS = 30.0
+#: Longest --timeout-per-object (a week), in seconds.
+MAX_TIMEOUT_S = 7 * 24 * 3600.0
 _HASH_BLOCK = 1 << 20
 _HASH_THREADS = 8
 
@@ -53,8 +57,9 @@ class BatchSummary:
     """
     What a run did: rows by status, inputs already present or named twice, workers' peaks.
 
-    ``elapsed_s`` runs from the engine's start to the last row, ``start_s`` is the engine's
-    start-up, ``peaks_kb`` each worker process's peak resident memory (KiB).
+    ``elapsed_s`` runs from the first task (after start-up and hashing) to the last row,
+    ``start_s`` is the engine's start-up, ``peaks_kb`` each worker process's peak resident
+    memory (KiB).
     """
 
     counts: dict
@@ -88,14 +93,22 @@ def content_hash(path):
 
 
 def _hash_or_error(path):
+    if not path.startswith('builtin:'):
+        try:
+            regular = stat.S_ISREG(os.stat(path).st_mode)
+        except (OSError, ValueError):
+            regular = True           # open() below says why it cannot be read
+        if not regular:
+            kind = 'a directory' if os.path.isdir(path) else 'not a regular file'
+            return None, f'{kind}, not a shape file: {path}'
     try:
         return content_hash(path), None
     except FileNotFoundError:
         return None, f'no such file: {path}'
-    except IsADirectoryError:
-        return None, f'is a directory, not a shape file: {path}'
     except OSError as exc:
         return None, f'cannot read {path}: {exc.strerror or exc}'
+    except ValueError as exc:      # e.g. a NUL in the path
+        return None, f'cannot read {path!r}: {exc}'
 
 
 def add_batch_options(parser):
@@ -145,8 +158,9 @@ def _check_engine(engine, workers, scheduler, chunk_size, timeout):
         raise BatchArgumentError('--chunk-size sets the objects per Dask task; it needs '
                                  '--engine dask')
     if timeout is not None and not (isinstance(timeout, numbers.Real)
-                                    and math.isfinite(timeout) and timeout > 0):
-        raise BatchArgumentError(f'--timeout-per-object must be finite and > 0, got {timeout!r}')
+                                    and 0 < timeout <= MAX_TIMEOUT_S):
+        raise BatchArgumentError(f'--timeout-per-object must be > 0 and at most '
+                                 f'{MAX_TIMEOUT_S:g} s, got {timeout!r}')
     if workers is not None:
         _positive_int(workers, '--workers')
     if chunk_size is not None:
@@ -187,8 +201,11 @@ def _work(items, settings, present):
     A task names its file by its absolute path (a Dask worker's folder is not ours); the
     row keeps the path as given.
     """
-    with ThreadPoolExecutor(_HASH_THREADS) as pool:
+    pool = ThreadPoolExecutor(_HASH_THREADS)
+    try:
         hashes = list(pool.map(_hash_or_error, [item.path for item in items]))
+    finally:                   # an interrupt cancels the hashes not begun
+        pool.shutdown(wait=False, cancel_futures=True)
     tasks, identities, errors, seen = [], [], [], set()
     held = twice = 0
     texts = {}        # one canonical text per distinct setting object (most share one)
@@ -236,19 +253,17 @@ def run_batch(inputs, output, setting=None, *, engine='local', workers=None, sch
     items = expand_inputs(inputs)
     settings = _settings(items, dict(setting or {}))
     table = Table(output, overwrite)
+    runner = _make_engine(engine, workers, scheduler, chunk_size, timeout)
     try:
-        tasks, identities, errors, held, twice = _work(items, settings, table.keys())
         started = time.monotonic()
-        runner = _make_engine(engine, workers, scheduler, chunk_size, timeout)
         runner.start()
-        try:
-            table.create()
-            start_s = time.monotonic() - started
-            bar = Progress(len(tasks) + len(errors), sys.stderr if progress is None else progress)
-            _drive(runner, tasks, identities, errors, table, bar, part_rows)
-        finally:
-            runner.close()
+        start_s = time.monotonic() - started
+        present = table.create()
+        tasks, identities, errors, held, twice = _work(items, settings, present)
+        bar = Progress(len(tasks) + len(errors), sys.stderr if progress is None else progress)
+        _drive(runner, tasks, identities, errors, table, bar, part_rows)
     finally:
+        runner.close()
         table.close()
     summary = BatchSummary(dict(bar.counts), held, twice, bar.elapsed_s,
                            start_s, runner.workers, runner.peaks_kb(),

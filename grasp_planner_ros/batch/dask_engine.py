@@ -28,21 +28,28 @@ A chunk whose Dask worker dies is retried by Dask; if it keeps killing workers
 """
 
 import collections
+import logging
 
 from .sandbox import run_chunk, warm_sandboxes
 from .schema import error_columns
-from .store import BatchArgumentError
+from .store import BatchArgumentError, BatchEngineError
 
 __all__ = ['CONNECT_TIMEOUT_S', 'DaskEngine']
 
 #: Seconds to reach a scheduler before the batch is refused.
 CONNECT_TIMEOUT_S = 10
+#: Seconds to wait for the cluster's first worker (a queued Slurm job, say).
+WORKER_WAIT_S = 300
 #: Tasks in flight per worker thread.
 IN_FLIGHT_PER_THREAD = 4
 #: Seconds of planning a task holds when ``--chunk-size`` is not given: long enough that
 #: the cost of a Dask task (several ms: a submit, a result fetch, a release) is about 2 %
 #: of it, short enough that a worker lost mid-task loses little and the tail stays even.
 TARGET_TASK_S = 0.5
+#: Tasks per second one Dask scheduler is asked to handle: it spends a few hundred
+#: microseconds to a millisecond on each, so on a large cluster tasks get longer
+#: (threads / SCHEDULER_TASKS_PER_S seconds) rather than the scheduler saturating.
+SCHEDULER_TASKS_PER_S = 1000
 
 
 def _distributed():
@@ -71,6 +78,7 @@ class DaskEngine:
         self._client = self._cluster = None
         self._peaks = {}
         self._chunk_of = {}
+        self._log_levels = {}
         self._planned = 0          # rows timed by a worker so far, and their plan seconds
         self._planned_s = 0.0
 
@@ -85,6 +93,9 @@ class DaskEngine:
 
         """
         distributed = _distributed()
+        # The batch reports what matters in one line; Dask's own log would add tracebacks
+        # of a lost connection.  Restored by close().
+        self._log_levels = _quiet_dask_logs()
         if self.scheduler is None:
             self._cluster = _local_cluster(distributed, self.workers)
             address = self._cluster.scheduler_address
@@ -92,13 +103,23 @@ class DaskEngine:
             address = self.scheduler
         try:
             self._client = distributed.Client(address, timeout=CONNECT_TIMEOUT_S)
-            self._client.wait_for_workers(1, timeout=CONNECT_TIMEOUT_S)
-        except (OSError, TimeoutError) as exc:
+        except Exception as exc:  # noqa: B902 - OSError, TimeoutError, ValueError (address)
             self.close()
-            raise BatchArgumentError(f'cannot reach a Dask scheduler with workers at '
-                                     f'{address}: {exc}') from None
-        self.workers = sum(self._client.nthreads().values())
-        self._client.run(warm_sandboxes)
+            raise BatchArgumentError(f'cannot reach a Dask scheduler at {address}: '
+                                     f'{_line(exc)}') from None
+        try:
+            self._client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            self._client.run(warm_sandboxes)
+        except Exception as exc:  # noqa: B902 - no worker came, or one cannot run the package
+            self.close()
+            raise BatchArgumentError(f'the Dask cluster at {address} cannot plan: '
+                                     f'{_line(exc)}') from None
+        self.workers = self._threads()
+
+    def _threads(self):
+        """Return the worker threads the scheduler last reported (workers come and go)."""
+        info = self._client.scheduler_info().get('workers', {})
+        return max(1, sum(w.get('nthreads', 1) for w in info.values()))
 
     def peaks_kb(self):
         """Return the peak resident memory of each worker thread's sandbox, KiB."""
@@ -109,16 +130,17 @@ class DaskEngine:
         distributed = _distributed()
         pending = collections.deque(tasks)
         window = distributed.as_completed()
-        for _ in range(IN_FLIGHT_PER_THREAD * max(1, self.workers)):
+        for _ in range(IN_FLIGHT_PER_THREAD * self.workers):
             if pending:
                 window.add(self._submit(self._take(pending)))
         for future in window:
+            self.workers = self._threads()
             for index, columns in self._results(future):
                 if columns.get('elapsed_ms') is not None:
                     self._planned += 1
                     self._planned_s += columns['elapsed_ms'] / 1000.0
                 yield index, columns
-            if pending:
+            while pending and window.count() < IN_FLIGHT_PER_THREAD * self.workers:
                 window.add(self._submit(self._take(pending)))
 
     def _take(self, pending):
@@ -130,17 +152,22 @@ class DaskEngine:
         """
         Return the objects a task should hold for it to take about TARGET_TASK_S.
 
-        From the mean plan time of the rows so far (one object per task until a row is
-        in), and never so many that fewer than two tasks per worker thread remain, so the
-        last tasks still spread over the cluster.
+        The time is longer on a cluster of more than SCHEDULER_TASKS_PER_S x TARGET_TASK_S
+        threads.  The size comes from the mean plan time of the rows so far (one object
+        per task until a row is in), and is never so large that fewer than two tasks per
+        worker thread remain, so the last tasks still spread over the cluster.
         """
         if not self._planned:
             return 1
         mean_s = max(self._planned_s / self._planned, 1e-6)
-        size = int(TARGET_TASK_S / mean_s)
+        target_s = max(TARGET_TASK_S, self.workers / SCHEDULER_TASKS_PER_S)
+        size = int(target_s / mean_s)
         return max(1, min(size, remaining // (2 * max(1, self.workers))))
 
     def _submit(self, chunk):
+        if self._client.status != 'running':
+            raise BatchEngineError(f'the Dask scheduler was lost (client {self._client.status}); '
+                                   'the rows written stay: run again to resume')
         future = self._client.submit(run_chunk, chunk, self.timeout, pure=False)
         self._chunk_of[future.key] = chunk
         return future
@@ -150,12 +177,16 @@ class DaskEngine:
         try:
             rows, (owner, peak) = future.result()
         except Exception as exc:  # noqa: B902 - a task's failure becomes its objects' rows
-            message = f'dask: {type(exc).__name__}: {exc}'.splitlines()[0]
+            if future.cancelled() or self._client.status != 'running':
+                # The scheduler was lost: no row, so that a resumed run plans these.
+                raise BatchEngineError(f'the Dask scheduler was lost ({_line(exc)}); the rows '
+                                       'written stay: run again to resume') from None
+            message = f'dask: {type(exc).__name__}: {_line(exc)}'
             for index, _, setting in chunk:
                 yield index, error_columns(setting, message)
             return
         finally:
-            future.release()
+            _release(future)
         self._peaks[owner] = max(self._peaks.get(owner, 0), peak)
         yield from rows
 
@@ -168,11 +199,35 @@ class DaskEngine:
                 except Exception:  # noqa: B902 - closing a broken cluster must not mask why
                     pass
         self._client = self._cluster = None
+        for name, level in self._log_levels.items():
+            logging.getLogger(name).setLevel(level)
+        self._log_levels = {}
+
+
+def _quiet_dask_logs():
+    """Set Dask's loggers (each has its own level) to CRITICAL; return their old levels."""
+    names = ['distributed'] + [n for n in logging.root.manager.loggerDict
+                               if n.startswith('distributed.')]
+    old = {name: logging.getLogger(name).level for name in names}
+    for name in names:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    return old
+
+
+def _release(future):
+    try:
+        future.release()
+    except Exception:  # noqa: B902 - a closed client cannot release; nothing is held then
+        pass
+
+
+def _line(exc):
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _local_cluster(distributed, workers):
     """Start a LocalCluster; its HTTP routes on a free port (None would still bind 8787)."""
-    import logging
     try:
         return distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
                                         processes=True, dashboard_address=':0',

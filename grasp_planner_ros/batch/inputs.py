@@ -21,7 +21,8 @@ a ``.jsonl`` file of objects, or a ``.csv`` file whose header row has a ``path``
 A manifest's other columns override plan options for its row (an empty CSV cell or a
 missing JSON key keeps the command line's value); a relative path is relative to the
 manifest's folder.  Paths are normalised, the order is the order given (sorted within a
-directory or glob).  A directory search skips hidden names and batch tables.
+directory or glob).  A directory search skips hidden names and batch tables, and a glob
+skips what lies in a batch table.
 """
 
 import csv
@@ -64,9 +65,9 @@ def is_manifest(path):
     if ext != '.csv':
         return False
     try:
-        with open(path, newline='', encoding='utf-8') as stream:
+        with open(path, newline='', encoding='utf-8-sig') as stream:
             header = next(csv.reader(stream), [])
-    except (OSError, UnicodeDecodeError):
+    except (OSError, UnicodeDecodeError, csv.Error):
         return False
     return 'path' in (cell.strip() for cell in header)
 
@@ -94,13 +95,25 @@ def _expand_one(text):
     if text.startswith('builtin:'):
         return [Item(text)]
     if any(c in text for c in _GLOB_CHARS) and not os.path.exists(text):
-        found = sorted(glob.glob(text, recursive=True))
+        found = [p for p in sorted(glob.glob(text, recursive=True)) if not _in_table(p)]
         if not found:
             raise ShapeLoadError(f'no file matches {text}')
         return [item for path in found for item in _expand_path(path, in_search=True)]
     if not os.path.exists(text):
         raise ShapeLoadError(f'no such file or directory: {text}')
     return _expand_path(text, in_search=False)
+
+
+def _in_table(path):
+    """Return True if *path* is a batch table or lies inside one."""
+    folder = os.path.abspath(path)
+    while True:
+        if os.path.isfile(os.path.join(folder, TABLE_MARKER)):
+            return True
+        parent = os.path.dirname(folder)
+        if parent == folder:
+            return False
+        folder = parent
 
 
 def _expand_path(path, in_search):
@@ -137,13 +150,15 @@ def _search(folder):
 
 def _read_manifest(path):
     try:
-        with open(path, newline='', encoding='utf-8') as stream:
+        with open(path, newline='', encoding='utf-8-sig') as stream:
             if path.lower().endswith('.jsonl'):
                 rows = list(_jsonl_rows(stream, path))
             else:
                 rows = list(_csv_rows(stream, path))
     except (OSError, UnicodeDecodeError) as exc:
         raise ShapeLoadError(f'cannot read manifest {path}: {exc}') from None
+    except csv.Error as exc:
+        raise InvalidParameterError(f'{path}: not a CSV manifest: {exc}') from None
     base = os.path.dirname(path)
     items = []
     for line, record in rows:
@@ -172,6 +187,9 @@ def _csv_rows(stream, path):
     reader = csv.DictReader(stream)
     header = [name.strip() for name in reader.fieldnames or []]
     _check_columns(header, f'{path}:1')
+    twice = sorted({name for name in header if header.count(name) > 1})
+    if twice:
+        raise InvalidParameterError(f'{path}:1: manifest column {twice[0]!r} appears twice')
     reader.fieldnames = header
     for record in reader:
         line = reader.line_num

@@ -17,14 +17,16 @@ The ``local`` engine: a pool of :class:`~.sandbox.Sandbox` workers on this machi
 
 One driver thread keeps every worker busy: it sends each idle worker the next object and
 waits on all of them at once for the first reply or the nearest deadline.  A worker that
-times out or dies is replaced by a new one, started without stopping the others.
+times out or dies is replaced by a new one, started without stopping the others; only
+:data:`~.sandbox.START_ATTEMPTS` replacements in a row dying before they are ready stop
+the batch (the package cannot run here).
 """
 
 import collections
-import select
+from multiprocessing import connection
 import time
 
-from .sandbox import Sandbox
+from .sandbox import Sandbox, START_ATTEMPTS, WorkerStartError
 
 __all__ = ['LocalEngine']
 
@@ -38,14 +40,26 @@ class LocalEngine:
         self.workers = workers
         self.timeout = timeout
         self._pool = []
+        self._failed_starts = 0      # replacements in a row that died before ready
 
     def start(self):
-        """Start the workers and wait until each is ready (they import in parallel)."""
+        """
+        Start the workers and wait until each is ready (they import in parallel).
+
+        Raises
+        ------
+        WorkerStartError
+            A worker died :data:`~.sandbox.START_ATTEMPTS` times before it was ready.
+
+        """
         self._pool = [Sandbox() for _ in range(self.workers)]
         for sandbox in self._pool:
             sandbox.start()
         for sandbox in self._pool:
-            sandbox.collect()
+            try:
+                sandbox.collect()
+            except WorkerStartError:
+                sandbox.ready()       # once more, alone
 
     def peaks_kb(self):
         """Return each worker's peak resident memory, KiB."""
@@ -71,10 +85,18 @@ class LocalEngine:
         waiting = [s for s in self._pool if s.state in ('starting', 'busy')]
         deadlines = [s.deadline for s in waiting if s.deadline is not None]
         wait = max(0.0, min(deadlines) - time.monotonic()) if deadlines else None
-        readable, _, _ = select.select(waiting, [], [], wait)
+        readable = connection.wait(waiting, wait)
         for sandbox in readable:
-            columns = sandbox.collect()
-            if columns is not None:
+            try:
+                columns = sandbox.collect()
+            except WorkerStartError:
+                self._failed_starts += 1      # a replacement died as it started
+                if self._failed_starts >= START_ATTEMPTS:
+                    raise
+                continue
+            if columns is None:
+                self._failed_starts = 0
+            else:
                 yield owner.pop(sandbox), columns
         now = time.monotonic()
         for sandbox in waiting:

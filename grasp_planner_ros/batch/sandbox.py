@@ -26,9 +26,9 @@ objects, and one thread count makes every engine's rows the same.
 worker's idle sandboxes (:func:`warm_sandboxes` starts them with the engine).
 """
 
+from multiprocessing import connection
 import os
 import queue
-import select
 import signal
 import subprocess
 import sys
@@ -45,6 +45,10 @@ __all__ = ['Sandbox', 'WorkerStartError', 'run_chunk', 'warm_sandboxes']
 #: Environment of a worker: one planner thread, one BLAS thread.
 WORKER_ENV = {THREADS_ENV: '1', 'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
               'MKL_NUM_THREADS': '1'}
+
+
+#: Starts in a row a worker may fail (die before it is ready) before the batch stops.
+START_ATTEMPTS = 3
 
 
 class WorkerStartError(GraspPlanningError):
@@ -161,15 +165,35 @@ class Sandbox:
                 stream.close()
         return returncode
 
+    def ready(self):
+        """
+        Start the worker if it is stopped and wait until it is ready.
+
+        A worker that dies while it starts is started again, up to :data:`START_ATTEMPTS`
+        times in a row.
+
+        Raises
+        ------
+        WorkerStartError
+            It died that many times before it was ready.
+
+        """
+        for attempt in range(START_ATTEMPTS):
+            if self.state != 'stopped':
+                return
+            self.start()
+            try:
+                self.collect()
+            except WorkerStartError:
+                if attempt == START_ATTEMPTS - 1:
+                    raise
+
     def run(self, path, setting, timeout=None):
         """Plan one object and wait for its row columns (starting the worker if needed)."""
-        if self.state == 'stopped':
-            self.start()
-            self.collect()
+        self.ready()
         self.submit(path, setting, timeout)
         wait = None if self.deadline is None else max(0.0, self.deadline - time.monotonic())
-        readable, _, _ = select.select([self], [], [], wait)
-        if not readable:
+        if not connection.wait([self], wait):
             return self.expire(timeout)
         return self.collect()
 
@@ -203,7 +227,11 @@ def warm_sandboxes(dask_worker=None, count=None):
     for sandbox in started:
         sandbox.start()
     for sandbox in started:
-        sandbox.collect()
+        if sandbox.state == 'starting':
+            try:
+                sandbox.collect()
+            except WorkerStartError:
+                pass                    # run_chunk starts it again
         _IDLE.put(sandbox)
     return os.getpid()
 

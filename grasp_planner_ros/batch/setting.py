@@ -15,14 +15,17 @@
 """
 A plan setting: the options of one ``plan_grasp`` call, validated and written canonically.
 
-A setting is a dict of every option of ``plan`` (:data:`OPTIONS`, defaults filled in).  Its
-canonical text (:func:`setting_key`: JSON, sorted keys, floats as ``repr``) names it in the
-table's ``setting`` column, so that (content hash, setting) identifies a row across runs.
+A setting is a dict of every option of ``plan`` (:data:`OPTIONS`, defaults filled in).
+Checked, it is canonical: lengths are floats (None for no limit, whether given as None or
++inf), vectors flat lists of floats (None for none), counts ints.  Its canonical text
+(:func:`setting_key`: JSON, sorted keys, floats as ``repr``) names it in the table's
+``setting`` column, so that (content hash, setting) identifies a row across runs.
 """
 
 import json
 import math
-import numbers
+
+import numpy as np
 
 from ..core.errors import InvalidParameterError
 from ..core.hand import check_hand
@@ -41,6 +44,10 @@ OPTIONS = tuple(DEFAULTS)
 #: Options that are lists of numbers; in a CSV manifest, numbers split by spaces.
 VECTOR_OPTIONS = ('support_plane', 'approach')
 _INTEGERS = ('fingers', 'candidates')
+#: The approach a parallel jaw prefers when none is given (the planner's default).
+DEFAULT_APPROACH = (0.0, 0.0, -1.0)
+#: Limits where None and +inf both mean none.
+_LENGTHS = ('min_opening', 'max_opening', 'max_span')
 _WORDS = ('norm', 'criterion')
 
 
@@ -66,24 +73,35 @@ def check_setting(setting):
     full['friction'] = check_friction(full['friction'])
     full['norm'] = check_norm(full['norm'])
     full['criterion'] = check_criterion(full['criterion'], fingers)
-    plane = full['support_plane']
-    dimension = len(plane) - 1 if isinstance(plane, (list, tuple)) and len(plane) == 3 else 3
     hand = {k: full[k] for k in OPTIONS[4:]}
-    check_hand(dimension, fingers, criterion=full['criterion'], **hand)
-    for name in OPTIONS:
-        full[name] = _plain(full[name])
+    options = check_hand(_plane_dimension(full['support_plane']), fingers,
+                         criterion=full['criterion'], **hand)
+    full.update({k: _flat(full[k]) for k in VECTOR_OPTIONS}, fingers=fingers,
+                candidates=options.candidates)
+    if full['approach'] is not None and tuple(options.approach) == DEFAULT_APPROACH:
+        full['approach'] = None
+    for name in _LENGTHS:
+        value = full[name]
+        full[name] = None if value is None or value == math.inf else float(value)
+    for name in ('clearance', 'torsional_friction'):
+        full[name] = float(full[name] or 0.0)
     return full
 
 
-def _plain(value):
-    """Return *value* as JSON's types: int, float, str, None or a list of floats."""
-    if isinstance(value, (list, tuple)):
-        return [float(v) for v in value]
-    if isinstance(value, bool) or value is None or isinstance(value, str):
-        return value
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    return float(value)
+def _plane_dimension(plane):
+    """Return the dimension a support plane's size implies: 2 for 3 numbers, else 3."""
+    try:
+        return 2 if plane is not None and np.size(plane) == 3 else 3
+    except ValueError:          # a ragged list: check_hand names it
+        return 3
+
+
+def _flat(value):
+    """Return a vector option as a flat list of floats (None for none or an empty list)."""
+    if value is None:
+        return None
+    flat = [float(v) for v in np.asarray(value, dtype=np.float64).reshape(-1)]
+    return flat or None
 
 
 def setting_key(setting):
@@ -118,6 +136,4 @@ def parse_option(name, text):
         kind = ('numbers' if name in VECTOR_OPTIONS
                 else 'an integer' if name in _INTEGERS else 'a number')
         raise InvalidParameterError(f'{name} must be {kind}, got {text!r}') from None
-    if name in ('min_opening', 'max_opening', 'max_span') and math.isinf(value):
-        return None
     return value

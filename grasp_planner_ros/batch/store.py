@@ -31,7 +31,8 @@ import shutil
 from .schema import COLUMNS, SCHEMA_NAME, SCHEMA_VERSION
 from ..core.errors import GraspPlanningError
 
-__all__ = ['BatchArgumentError', 'FORMATS', 'Table', 'output_format', 'read_rows', 'row_key']
+__all__ = ['BatchArgumentError', 'BatchEngineError', 'FORMATS', 'Table', 'output_format',
+           'read_rows', 'row_key']
 
 MARKER = '_grasp_batch.json'
 LOCK = '_lock'
@@ -40,6 +41,13 @@ FORMATS = ('parquet', 'jsonl')
 
 class BatchArgumentError(GraspPlanningError):
     """A batch's arguments cannot be used: the output, a manifest, the engine."""
+
+
+class BatchEngineError(GraspPlanningError):
+    """The engine failed under a running batch (a lost Dask scheduler): the rows written stay."""
+
+    #: The command line's exit status: the run failed, its arguments were fine.
+    exit_status = 1
 
 
 def output_format(path):
@@ -84,6 +92,8 @@ class Table:
         if self.existing:
             self._check_existing()
             self._take_lock()
+            if not overwrite:
+                self.keys()             # every part readable, before anything runs
         self.overwrite = overwrite and self.existing
         self._next = 0
 
@@ -97,6 +107,8 @@ class Table:
                 found = json.load(stream)
         except (OSError, ValueError) as exc:
             raise BatchArgumentError(f'{marker}: unreadable ({exc})') from None
+        if not isinstance(found, dict):
+            raise BatchArgumentError(f'{marker}: not a batch table marker')
         wanted = _marker(self.format)
         if found != wanted:
             what = (f"format {found.get('format')!r}" if found.get('format') != self.format
@@ -115,27 +127,55 @@ class Table:
         self._lock = handle
 
     def keys(self):
-        """Return the :func:`row_key` of every row present (none after overwrite)."""
-        if not self.existing or self.overwrite:
+        """
+        Return the :func:`row_key` of every row present.
+
+        Raises
+        ------
+        BatchArgumentError
+            A part that cannot be read as this table's rows.
+
+        """
+        if not os.path.isdir(self.path):
             return set()
-        return {row_key(row['path'], row['content_hash'], row['setting'])
-                for row in read_rows(self.path, ('path', 'content_hash', 'setting'))}
+        try:
+            return {row_key(row['path'], row['content_hash'], row['setting'])
+                    for row in read_rows(self.path, ('path', 'content_hash', 'setting'))}
+        except Exception as exc:  # noqa: B902 - pyarrow, json and OS errors alike
+            raise BatchArgumentError(f'{self.path} holds a part that is not a table part '
+                                     f'of this schema ({type(exc).__name__}: '
+                                     f'{str(exc).splitlines()[0] if str(exc) else ""})') \
+                from None
 
     def create(self):
-        """Make the folder ready for parts: new, emptied (overwrite) or resumed."""
-        if self.overwrite:
-            for name in os.listdir(self.path):
-                if name != LOCK:
-                    _remove(os.path.join(self.path, name))
+        """
+        Make the folder ready for parts (new, emptied for overwrite, or resumed), locked.
+
+        Returns the keys of the rows it holds, read under the lock (a run that finished
+        since this one started may have written some).
+
+        Raises
+        ------
+        BatchArgumentError
+            Another run holds the lock, or a part cannot be read.
+
+        """
         os.makedirs(self.path, exist_ok=True)
         if self._lock is None:
             self._take_lock()
+            if not self.existing and os.path.isfile(os.path.join(self.path, MARKER)):
+                self._check_existing()      # another run made it meanwhile
+        if self.overwrite:
+            for name in os.listdir(self.path):
+                if _is_part(name) or name == MARKER:
+                    _remove(os.path.join(self.path, name))
         for name in os.listdir(self.path):
             if name.startswith('.part-'):      # a part a killed run did not finish
                 os.unlink(os.path.join(self.path, name))
         _write_atomic(os.path.join(self.path, MARKER),
                       (json.dumps(_marker(self.format), indent=1) + '\n').encode())
         self._next = 1 + max([_part_number(n) for n in os.listdir(self.path)] + [0])
+        return self.keys()
 
     def write_part(self, rows):
         """Write *rows* (dicts of every column) as the next part, atomically."""
@@ -170,6 +210,10 @@ def row_key(path, content_hash, setting):
     a resumed run does not repeat it while the file stays unreadable.
     """
     return (content_hash or 'unread:' + path, setting)
+
+
+def _is_part(name):
+    return name.startswith(('part-', '.part-'))
 
 
 def _part_number(name):

@@ -287,7 +287,11 @@ def _vector(value, size, name, what=''):
 
 def _plane(support_plane, clearance, dimension, radius):
     """Return (unit normal, offset - clearance) of the support plane, or (None, 0)."""
-    if support_plane is None or len(np.atleast_1d(support_plane)) == 0:
+    try:
+        empty = support_plane is None or len(np.atleast_1d(support_plane)) == 0
+    except ValueError:          # a ragged list: _vector names it
+        empty = False
+    if empty:
         if clearance:
             raise InvalidParameterError('clearance needs a support_plane')
         return None, 0.0
