@@ -201,12 +201,12 @@ class dask_cluster:
 
     @property
     def scheduler(self):
-        """The ``dask scheduler`` process."""
+        """Return the ``dask scheduler`` process."""
         return self.processes[0]
 
     @property
     def worker(self):
-        """The ``dask worker`` process (its nannies and workers descend from it)."""
+        """Return the ``dask worker`` process (its nannies and workers descend from it)."""
         return self.processes[1]
 
     def _start(self, *args):
