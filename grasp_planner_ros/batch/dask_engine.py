@@ -135,13 +135,14 @@ class DaskEngine:
                 window.add(self._submit(self._take(pending)))
         for future in window:
             self.workers = self._threads()
-            for index, columns in self._results(future):
+            done = list(self._results(future))
+            for _, columns in done:
                 if columns.get('elapsed_ms') is not None:
                     self._planned += 1
                     self._planned_s += columns['elapsed_ms'] / 1000.0
-                yield index, columns
             while pending and window.count() < IN_FLIGHT_PER_THREAD * self.workers:
                 window.add(self._submit(self._take(pending)))
+            yield from done
 
     def _take(self, pending):
         """Pop the next chunk: ``chunk_size`` objects, or as many as TARGET_TASK_S holds."""

@@ -70,16 +70,24 @@ class LocalEngine:
         pending = collections.deque(tasks)
         owner = {}
         while pending or owner:
-            for sandbox in self._pool:
-                if sandbox.state == 'idle' and sandbox.process.poll() is not None:
-                    sandbox.stop()        # it died idle: no object of ours is to blame
-                if sandbox.state == 'stopped':
-                    sandbox.start()
-                if sandbox.state == 'idle' and pending:
-                    index, path, setting = pending.popleft()
-                    owner[sandbox] = index
-                    sandbox.submit(path, setting, self.timeout)
-            yield from self._next_replies(owner)
+            self._feed(pending, owner)
+            done = list(self._next_replies(owner))
+            # Every worker has its next object before the caller handles these rows (and
+            # writes a part): the workers never wait for the table.
+            self._feed(pending, owner)
+            yield from done
+
+    def _feed(self, pending, owner):
+        """Restart stopped workers and give every idle one the next object."""
+        for sandbox in self._pool:
+            if sandbox.state == 'idle' and sandbox.process.poll() is not None:
+                sandbox.stop()        # it died idle: no object of ours is to blame
+            if sandbox.state == 'stopped':
+                sandbox.start()
+            if sandbox.state == 'idle' and pending:
+                index, path, setting = pending.popleft()
+                owner[sandbox] = index
+                sandbox.submit(path, setting, self.timeout)
 
     def _next_replies(self, owner):
         waiting = [s for s in self._pool if s.state in ('starting', 'busy')]
