@@ -51,6 +51,11 @@ WORKER_ENV = {THREADS_ENV: '1', 'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': 
 START_ATTEMPTS = 3
 
 
+#: Environment a worker does not inherit: the malloc tuning a Dask nanny gives its worker
+#: process (it makes numpy's many small allocations slower in a planner).
+UNSET_ENV = ('MALLOC_TRIM_THRESHOLD_', 'MALLOC_ARENA_MAX')
+
+
 class WorkerStartError(GraspPlanningError):
     """A worker process exited before it was ready: the package cannot be imported there."""
 
@@ -84,6 +89,8 @@ class Sandbox:
     def start(self):
         """Start the worker process; it is ready after :meth:`collect` returns None."""
         env = dict(os.environ, **WORKER_ENV)
+        for name in UNSET_ENV:
+            env.pop(name, None)
         self.process = subprocess.Popen(
             [sys.executable, '-m', 'grasp_planner_ros.batch.worker'],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
