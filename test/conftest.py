@@ -17,9 +17,19 @@ Fixtures shared by the tests that talk over real DDS.
 
 ``ros_helpers`` is imported inside the fixtures, so tests that use none of them never load
 rclpy (the core must import without ROS).
+
+A suite started as a shell's background job inherits SIGINT ignored, and so would every
+process a test starts; Python then installs no KeyboardInterrupt handler, and the tests that
+interrupt a tool would fail.  SIGINT is given its usual handler here, so the processes the
+tests start get the default disposition.
 """
 
+import signal
+
 import pytest
+
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
