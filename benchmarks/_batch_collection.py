@@ -317,7 +317,6 @@ def compare(rows, reference):
     return ''
 
 
-
 def composition_lines(work, reference, classes):
     """Return the collection's Markdown table: rows, fingers, vertices and bytes per class."""
     groups = {}

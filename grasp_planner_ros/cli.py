@@ -13,8 +13,10 @@
 # limitations under the License.
 
 """
-Command line: ``grasp-planner plan INPUT ...``, ``... batch INPUT... --output TABLE``,
-``... bag ...``, ``... replay ...``.
+Command line: ``grasp-planner plan``, ``batch``, ``bag`` and ``replay``.
+
+``plan INPUT ...`` plans one shape, ``batch INPUT... --output TABLE`` a collection, ``bag``
+and ``replay`` work on rosbag2 files.
 
 ``plan`` runs on the core alone, ``batch`` on the core and :mod:`grasp_planner_ros.batch`.
 ``bag`` and ``replay`` live on the ROS side (:mod:`grasp_planner_ros.ros.bag`,
